@@ -1,0 +1,1 @@
+"""Shipped YAML presets: training configs and game profiles."""
