@@ -1,0 +1,174 @@
+"""Heads that map encoder features to Q values or controller actions.
+
+Each head takes a feature batch ``(B, in_features)`` so an algorithm can run an encoder
+once and feed the same features to several heads.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from models.utils import check_batch_norm_batch, check_batch_vectors, check_same_batch
+
+# The controller action layout the actor emits: steer in [-1, 1], accel and brake in [0, 1].
+ACTION_DIM = 3
+STEER, ACCEL, BRAKE = 0, 1, 2
+
+# DDPG (Lillicrap et al.) starts the output layers near zero so that early actions sit in
+# the middle of their ranges and early Q estimates are small.
+FINAL_LAYER_INIT = 3e-3
+
+
+def _init_small_uniform(layer: nn.Linear, bound: float = FINAL_LAYER_INIT) -> None:
+    nn.init.uniform_(layer.weight, -bound, bound)
+    nn.init.uniform_(layer.bias, -bound, bound)
+
+
+def _mlp(in_features: int, hidden: int | None, out_features: int) -> nn.Sequential:
+    if hidden is None:
+        return nn.Sequential(nn.Linear(in_features, out_features))
+    return nn.Sequential(nn.Linear(in_features, hidden), nn.ReLU(), nn.Linear(hidden, out_features))
+
+
+def _check_sizes(name: str, **sizes: int | None) -> None:
+    for key, value in sizes.items():
+        if value is not None and value < 1:
+            raise ValueError(f"{name}: {key} must be at least 1, got {value}")
+
+
+class QHead(nn.Module):
+    """Q values for every discrete action: ``(B, in_features) -> (B, n_actions)``.
+
+    A single linear layer, or ``in_features -> hidden -> n_actions`` with ReLU when
+    ``hidden`` is given.
+    """
+
+    def __init__(self, features: int, n_actions: int = 1053, hidden: int | None = None) -> None:
+        super().__init__()
+        _check_sizes("QHead", features=features, n_actions=n_actions, hidden=hidden)
+        self.net = _mlp(features, hidden, n_actions)
+        self.in_features = features
+        self.n_actions = n_actions
+        self.hidden = hidden
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        check_batch_vectors("QHead", features, self.in_features, what="features")
+        return self.net(features)
+
+
+class DuelingQHead(nn.Module):
+    """Dueling Q head (Wang et al.): ``Q = V + A - mean_a(A)``.
+
+    The mean-subtraction makes V and A identifiable: the mean over actions of ``Q - V``
+    is zero. ``(B, in_features) -> (B, n_actions)``; ``streams`` returns ``(V, A)`` with
+    shapes ``(B, 1)`` and ``(B, n_actions)``.
+    """
+
+    def __init__(self, features: int, n_actions: int = 1053, hidden: int | None = 512) -> None:
+        super().__init__()
+        _check_sizes("DuelingQHead", features=features, n_actions=n_actions, hidden=hidden)
+        self.value = _mlp(features, hidden, 1)
+        self.advantage = _mlp(features, hidden, n_actions)
+        self.in_features = features
+        self.n_actions = n_actions
+        self.hidden = hidden
+
+    def streams(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        check_batch_vectors("DuelingQHead", features, self.in_features, what="features")
+        return self.value(features), self.advantage(features)
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        value, advantage = self.streams(features)
+        return value + advantage - advantage.mean(dim=1, keepdim=True)
+
+
+class ActorHead(nn.Module):
+    """Deterministic policy head: ``(B, in_features) -> (B, 3)`` = (steer, accel, brake).
+
+    Layers: ``in_features -> hidden`` (ReLU) ``-> 3``, or a single linear layer when
+    ``hidden`` is None. With ``batch_norm`` a BatchNorm1d sits before the last layer (on the
+    hidden pre-activations, or on the input features when ``hidden`` is None). Steer is
+    squashed with tanh into [-1, 1]; accel and brake with a sigmoid into [0, 1]. The last
+    layer starts with weights in +-3e-3, so a fresh actor steers near 0 and presses accel
+    and brake near 0.5.
+
+    With batch norm the head needs a batch of at least 2 in train mode; act in eval mode.
+    """
+
+    def __init__(self, features: int, hidden: int | None = 600, batch_norm: bool = False) -> None:
+        super().__init__()
+        _check_sizes("ActorHead", features=features, hidden=hidden)
+        layers: list[nn.Module] = []
+        size = features
+        if hidden is not None:
+            layers.append(nn.Linear(features, hidden))
+            size = hidden
+        if batch_norm:
+            layers.append(nn.BatchNorm1d(size))
+        if hidden is not None:
+            layers.append(nn.ReLU())
+        self.body = nn.Sequential(*layers)
+        self.out = nn.Linear(size, ACTION_DIM)
+        _init_small_uniform(self.out)
+        self.in_features = features
+        self.hidden = hidden
+        self.batch_norm = batch_norm
+        self.action_dim = ACTION_DIM
+
+    @staticmethod
+    def squash(raw: torch.Tensor) -> torch.Tensor:
+        """Map unbounded ``(B, 3)`` outputs into the controller ranges."""
+        steer = torch.tanh(raw[:, STEER : STEER + 1])
+        pedals = torch.sigmoid(raw[:, ACCEL : BRAKE + 1])
+        return torch.cat([steer, pedals], dim=1)
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        check_batch_vectors("ActorHead", features, self.in_features, what="features")
+        check_batch_norm_batch("ActorHead", self, features, self.batch_norm)
+        return self.squash(self.out(self.body(features)))
+
+
+class CriticHead(nn.Module):
+    """Action-value head: ``(B, in_features), (B, action_dim) -> (B, 1)``.
+
+    Features and action are concatenated, then ``-> hidden`` (ReLU) ``-> 1``; a single
+    linear layer when ``hidden`` is None. With ``batch_norm`` a BatchNorm1d sits before the
+    last layer. The output keeps a trailing dimension of 1 — one scalar Q per sample — so
+    TD targets built from ``(B, 1)`` rewards and done flags broadcast elementwise; a ``(B,)``
+    reward must be ``unsqueeze(1)``-ed first, or the subtraction broadcasts to ``(B, B)``.
+    """
+
+    def __init__(
+        self,
+        features: int,
+        action_dim: int = ACTION_DIM,
+        hidden: int | None = 600,
+        batch_norm: bool = False,
+    ) -> None:
+        super().__init__()
+        _check_sizes("CriticHead", features=features, action_dim=action_dim, hidden=hidden)
+        size = features + action_dim
+        layers: list[nn.Module] = []
+        if hidden is not None:
+            layers.append(nn.Linear(size, hidden))
+            size = hidden
+        if batch_norm:
+            layers.append(nn.BatchNorm1d(size))
+        if hidden is not None:
+            layers.append(nn.ReLU())
+        self.body = nn.Sequential(*layers)
+        self.out = nn.Linear(size, 1)
+        _init_small_uniform(self.out)
+        self.in_features = features
+        self.action_dim = action_dim
+        self.hidden = hidden
+        self.batch_norm = batch_norm
+
+    def forward(self, features: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        check_batch_vectors("CriticHead", features, self.in_features, what="features")
+        check_batch_vectors("CriticHead", action, self.action_dim, what="action")
+        check_same_batch("CriticHead", features, action)
+        check_batch_norm_batch("CriticHead", self, features, self.batch_norm)
+        x = torch.cat([features, action.to(features.dtype)], dim=1)
+        return self.out(self.body(x))
