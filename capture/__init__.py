@@ -1,0 +1,49 @@
+"""Screen capture for pixeldrive: grab a screen region or a game window as RGB frames.
+
+Everything here works on X11 (a real display or a headless Xvfb started with
+:class:`VirtualDisplay`). Window lookup by title needs python-xlib
+(``pip install 'pixeldrive[x11]'``), imported only when a window is asked for.
+"""
+
+from capture.display import VirtualDisplay, display_available, require_display
+from capture.errors import (
+    CaptureError,
+    NoDisplayError,
+    RegionError,
+    RegionOutsideScreenError,
+    VirtualDisplayError,
+    WindowClosedError,
+    WindowHiddenError,
+    WindowNotFoundError,
+    XlibMissingError,
+)
+from capture.region import Region, list_monitors, screen_region
+from capture.screen import CaptureStats, Frame, ScreenCapture, bgra_to_rgb
+from capture.windows import WindowInfo, X11Connection, find_window, list_windows, window_region
+
+__all__ = [
+    "CaptureError",
+    "CaptureStats",
+    "Frame",
+    "NoDisplayError",
+    "Region",
+    "RegionError",
+    "RegionOutsideScreenError",
+    "ScreenCapture",
+    "VirtualDisplay",
+    "VirtualDisplayError",
+    "WindowClosedError",
+    "WindowHiddenError",
+    "WindowInfo",
+    "WindowNotFoundError",
+    "X11Connection",
+    "XlibMissingError",
+    "bgra_to_rgb",
+    "display_available",
+    "find_window",
+    "list_monitors",
+    "list_windows",
+    "require_display",
+    "screen_region",
+    "window_region",
+]
