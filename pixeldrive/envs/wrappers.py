@@ -1,0 +1,55 @@
+"""Action wrappers: `Discretize1053` (and any other grid of steer × accel × brake levels)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+
+class DiscretizeControls(gym.ActionWrapper):
+    """`Discrete(n_steer * n_accel * n_brake)` over evenly spaced control levels.
+
+    Index order: ``index = (i_steer * n_accel + i_accel) * n_brake + i_brake``, where level
+    ``i_steer`` is ``linspace(-1, 1, n_steer)[i_steer]`` (0 = full left) and accel/brake
+    levels are ``linspace(0, 1, n)``. So index 0 is full left with no pedals, and the brake
+    level varies fastest.
+    """
+
+    def __init__(self, env: gym.Env, n_steer: int = 13, n_accel: int = 9, n_brake: int = 9):
+        super().__init__(env)
+        for name, n in (("n_steer", n_steer), ("n_accel", n_accel), ("n_brake", n_brake)):
+            if n < 1 or (name == "n_steer" and n < 2):
+                raise ValueError(f"{name} must be at least {2 if name == 'n_steer' else 1}, got {n}")
+        self.steer_levels = np.linspace(-1.0, 1.0, n_steer, dtype=np.float32)
+        self.accel_levels = np.linspace(0.0, 1.0, n_accel, dtype=np.float32) if n_accel > 1 \
+            else np.ones(1, np.float32)
+        self.brake_levels = np.linspace(0.0, 1.0, n_brake, dtype=np.float32) if n_brake > 1 \
+            else np.zeros(1, np.float32)
+        self.shape = (n_steer, n_accel, n_brake)
+        self.action_space = spaces.Discrete(n_steer * n_accel * n_brake)
+        # the whole table up front: action() is then one row lookup
+        s, a, b = np.meshgrid(self.steer_levels, self.accel_levels, self.brake_levels,
+                              indexing="ij")
+        self.table = np.stack([s.ravel(), a.ravel(), b.ravel()], axis=1).astype(np.float32)
+
+    def action(self, action: int) -> np.ndarray:
+        index = int(action)
+        if not 0 <= index < len(self.table):
+            raise ValueError(f"discrete action must be in [0, {len(self.table)}), got {action!r}")
+        return self.table[index].copy()
+
+    def index_of(self, controls) -> int:
+        """The index whose levels are nearest to continuous (steer, accel, brake)."""
+        c = np.asarray(controls, dtype=np.float64).reshape(3)
+        i_s = int(np.abs(self.steer_levels - c[0]).argmin())
+        i_a = int(np.abs(self.accel_levels - c[1]).argmin())
+        i_b = int(np.abs(self.brake_levels - c[2]).argmin())
+        return (i_s * self.shape[1] + i_a) * self.shape[2] + i_b
+
+
+class Discretize1053(DiscretizeControls):
+    """`Discrete(1053)` = 13 steer × 9 accel × 9 brake levels (see `DiscretizeControls`)."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env, 13, 9, 9)
