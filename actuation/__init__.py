@@ -1,0 +1,59 @@
+"""Actuation: turn Controls(steer, accel, brake) into input a game accepts.
+
+Every backend is an ``Actuator``; pick one by name with ``make_actuator``.
+Platform libraries are imported only when their backend is created.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from .base import DEFAULT_MAX_STEER_RATE, Actuator
+from .controls import Controls, ControlsLike
+from .errors import (
+    ActuatorClosedError,
+    ActuatorError,
+    BackendUnavailableError,
+    DeviceUnavailableError,
+)
+from .keyduty import DutyCycleScheduler, KeyBindings
+from .recording import NullActuator, Record, RecordingActuator
+from .safety import release_all
+
+BACKENDS: dict[str, Callable[..., Actuator]] = {
+    "recording": RecordingActuator,
+    "null": NullActuator,
+}
+
+
+def make_actuator(name: str, **kwargs: Any) -> Actuator:
+    """Create the backend called ``name`` (one of ``BACKENDS``) with ``kwargs``."""
+    key = name.strip().lower() if isinstance(name, str) else name
+    try:
+        factory = BACKENDS[key]
+    except (KeyError, TypeError):
+        raise ValueError(
+            f"unknown actuator {name!r}; valid names: {', '.join(BACKENDS)}"
+        ) from None
+    return factory(**kwargs)
+
+
+__all__ = [
+    "BACKENDS",
+    "DEFAULT_MAX_STEER_RATE",
+    "Actuator",
+    "ActuatorClosedError",
+    "ActuatorError",
+    "BackendUnavailableError",
+    "Controls",
+    "ControlsLike",
+    "DeviceUnavailableError",
+    "DutyCycleScheduler",
+    "KeyBindings",
+    "NullActuator",
+    "Record",
+    "RecordingActuator",
+    "make_actuator",
+    "release_all",
+]
