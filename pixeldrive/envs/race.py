@@ -26,6 +26,8 @@ REWARDS = ("torcs", "progress")
 STATE_FIELDS = ("angle", "track_pos", "speed_x", "speed_y", "yaw_rate") + tuple(
     f"range_{a}" for a in RANGE_ANGLES_DEG)
 
+STATE_BOUND = 10.0  # state features are scaled to about [-1, 1]; clipped to this bound
+
 RewardFn = Callable[[GroundTruth, float], float]
 
 
@@ -120,7 +122,7 @@ class RaceEnv(gym.Env):
             self._stacker = FrameStacker(stack, size, size)
             self._frame = np.empty((size, size), np.uint8)
         else:
-            self.observation_space = spaces.Box(-np.inf, np.inf, (len(STATE_FIELDS),),
+            self.observation_space = spaces.Box(-STATE_BOUND, STATE_BOUND, (len(STATE_FIELDS),),
                                                 np.float32)
         self._rgb_camera: Camera | None = None
         self._scene = None
@@ -252,8 +254,8 @@ class RaceEnv(gym.Env):
         ranges = sim.range_finders(self._scene.texture.road_mask, self._scene.world_to_tex)
         head = np.array([sim.angle / math.pi, sim.track_pos, car.speed_x / 50.0,
                          car.speed_y / 50.0, car.yaw_rate / 2.0], np.float32)
-        return np.concatenate([head, np.where(ranges < 0, -1.0, ranges / RANGE_MAX)]).astype(
-            np.float32)
+        state = np.concatenate([head, np.where(ranges < 0, -1.0, ranges / RANGE_MAX)])
+        return np.clip(state, -STATE_BOUND, STATE_BOUND).astype(np.float32)
 
     def _info(self, truth: GroundTruth, reason: str | None) -> dict[str, Any]:
         return {

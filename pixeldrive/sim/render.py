@@ -30,9 +30,9 @@ class CameraSpec:
     """Camera placement in the car frame (x forward, y left, z up) and lens."""
 
     kind: str = "chase"
-    height: float = 3.2  # m above the ground
-    offset: float = -6.5  # m along the car's axis (negative: behind the car's centre)
-    pitch_deg: float = 18.0  # looking down
+    height: float = 4.0  # m above the ground
+    offset: float = -8.0  # m along the car's axis (negative: behind the car's centre)
+    pitch_deg: float = 20.0  # looking down
     hfov_deg: float = 90.0
     far: float = 220.0  # m: beyond this the ground fades into haze
     topdown_span: float = 60.0  # m shown across a top-down frame

@@ -58,7 +58,9 @@ def build_texture(track: Track, ppm: float = 4.0, margin: float = 60.0, seed: in
     # grass: large patches, tufts and fine grain, so motion shows at every distance
     shade = 0.55 * _noise(rng, (h, w), 96) + 0.45 * _noise(rng, (h, w), 10)
     shade += 0.35 * rng.standard_normal((h, w), dtype=np.float32)
-    img = np.clip(GRASS[None, None, :] * (1.0 + 0.22 * shade[..., None]), 0, 255).astype(np.uint8)
+    # per channel: saturate(base * (1 + 0.22 * shade)) in one cv2 pass each
+    img = cv2.merge([cv2.convertScaleAbs(shade, alpha=0.22 * float(c), beta=float(c))
+                     for c in GRASS])
     del shade
 
     def to_px(pts: np.ndarray) -> np.ndarray:
@@ -81,11 +83,9 @@ def build_texture(track: Track, ppm: float = 4.0, margin: float = 60.0, seed: in
             if segs:
                 cv2.polylines(img, segs, False, colour, curb_w, cv2.LINE_8, _SHIFT)
 
-    asphalt = np.full_like(img, ASPHALT)
-    grain = (6 * rng.standard_normal((h, w), dtype=np.float32)).astype(np.int16)
-    asphalt = np.clip(asphalt.astype(np.int16) + grain[..., None], 0, 255).astype(np.uint8)
-    np.copyto(img, asphalt, where=road_mask[..., None].astype(bool))
-    del asphalt, grain
+    on_road = np.nonzero(road_mask)
+    grain = np.round(6 * rng.standard_normal(len(on_road[0]), dtype=np.float32))
+    img[on_road] = np.clip(np.asarray(ASPHALT, np.float32)[None] + grain[:, None], 0, 255)
 
     line_px = max(1, int(round(0.4 * ppm)))
     for side in (1.0, -1.0):

@@ -1,0 +1,128 @@
+"""Driving the sim with a scripted controller: the `pixeldrive sim` demo and its video."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import cv2
+import gymnasium as gym
+import numpy as np
+
+from .envs.race import RaceEnv
+from .sim import Expert
+
+CONTROLLERS = ("expert", "random", "zero")
+
+
+@dataclass
+class EpisodeStats:
+    episode: int
+    track_seed: int | str
+    steps: int
+    sim_time: float
+    laps_done: float
+    lap_time: float | None
+    mean_speed: float
+    max_speed: float
+    total_reward: float
+    off_track: bool
+    termination: str | None
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+class VideoWriter:
+    """An mp4 written to a temporary name and renamed on close, so no half file remains."""
+
+    def __init__(self, path: str | os.PathLike, fps: float, size: tuple[int, int]) -> None:
+        self.path = Path(path)
+        if self.path.parent and not self.path.parent.exists():
+            raise FileNotFoundError(f"video folder {self.path.parent} does not exist")
+        self._tmp = self.path.with_name(f".{self.path.stem}.partial{self.path.suffix or '.mp4'}")
+        self._writer = cv2.VideoWriter(str(self._tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, size)
+        if not self._writer.isOpened():
+            raise RuntimeError(f"cannot open a video writer for {self.path} (codec mp4v)")
+        self.frames = 0
+
+    def write(self, rgb: np.ndarray) -> None:
+        self._writer.write(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+        self.frames += 1
+
+    def close(self, keep: bool = True) -> None:
+        self._writer.release()
+        if keep and self.frames:
+            os.replace(self._tmp, self.path)
+        elif self._tmp.exists():
+            self._tmp.unlink()
+
+
+def make_controller(name: str, env: RaceEnv, seed: int | None) -> Callable[[], np.ndarray]:
+    """A function giving the next action for the env's current state."""
+    if name == "expert":
+        cache: dict = {}
+
+        def expert_action() -> np.ndarray:
+            track = env.sim.track
+            if cache.get("track") is not track:
+                cache["track"], cache["expert"] = track, Expert(track, env.sim.params)
+            return np.array(cache["expert"].act(env.sim), np.float32)
+        return expert_action
+    if name == "random":
+        rng = np.random.default_rng(seed)
+        return lambda: rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)
+    if name == "zero":
+        return lambda: np.zeros(3, np.float32)
+    raise ValueError(f"unknown controller {name!r}; choose one of {CONTROLLERS}")
+
+
+def run_episodes(env: gym.Env, act: Callable[[], np.ndarray], episodes: int,
+                 seed: int | None = None, video: VideoWriter | None = None,
+                 on_episode: Callable[[EpisodeStats], None] | None = None) -> list[EpisodeStats]:
+    """Run `episodes` episodes with `act`, optionally recording `render()` frames."""
+    results = []
+    for ep in range(episodes):
+        obs, info = env.reset(seed=None if seed is None else seed + ep)
+        speeds, total, done = [], 0.0, False
+        off = False
+        while not done:
+            if video is not None:
+                video.write(env.render())
+            obs, reward, terminated, truncated, info = env.step(act())
+            total += reward
+            speeds.append(info["speed"])
+            off = off or info["off_track"]
+            done = terminated or truncated
+        stats = EpisodeStats(
+            episode=ep, track_seed=info["track_seed"], steps=info["steps"], sim_time=info["time"],
+            laps_done=info["laps_done"],
+            lap_time=info["lap_times"][0] if info["lap_times"] else None,
+            mean_speed=float(np.mean(speeds)), max_speed=float(np.max(speeds)),
+            total_reward=total, off_track=off, termination=info["termination"])
+        results.append(stats)
+        if on_episode:
+            on_episode(stats)
+    return results
+
+
+def sim_demo(controller: str = "expert", episodes: int = 1, video: str | None = None,
+             track_seed: int | str = 0, difficulty: str = "normal", camera: str = "chase",
+             seed: int | None = 0, laps: int = 1, max_steps: int = 3000,
+             on_episode: Callable[[EpisodeStats], None] | None = None) -> list[EpisodeStats]:
+    """Drive the sim with a scripted controller; write a video of every episode if asked."""
+    env = RaceEnv(track_seed=track_seed, difficulty=difficulty, camera=camera, laps=laps,
+                  max_steps=max_steps, render_mode="rgb_array" if video else None)
+    act = make_controller(controller, env, seed)
+    writer = VideoWriter(video, env.metadata["render_fps"], env.render_size) if video else None
+    try:
+        results = run_episodes(env, act, episodes, seed=seed, video=writer, on_episode=on_episode)
+    except BaseException:
+        if writer:
+            writer.close(keep=writer.frames > 0)
+        raise
+    if writer:
+        writer.close()
+    return results

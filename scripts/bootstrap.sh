@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Set up pixeldrive on a fresh Debian/Ubuntu machine: system packages, a venv in .venv, the
+# CPU build of torch, and the package with its dev extras. Safe to run again: it only adds
+# what is missing.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PYTHON=${PYTHON:-python3}
+TORCH_VERSION=${TORCH_VERSION:-2.13.0}
+APT_PACKAGES="xvfb xdotool x11-utils"
+
+missing=""
+for cmd in Xvfb xdotool xwininfo; do
+  command -v "$cmd" >/dev/null 2>&1 || missing="yes"
+done
+if [ -n "$missing" ]; then
+  if [ "$(id -u)" = "0" ]; then SUDO=""; elif command -v sudo >/dev/null 2>&1; then SUDO="sudo"; else SUDO="none"; fi
+  if [ "$SUDO" = "none" ]; then
+    echo "bootstrap: cannot install $APT_PACKAGES (not root, no sudo); the screen tests need Xvfb" >&2
+  else
+    echo "bootstrap: installing $APT_PACKAGES"
+    export DEBIAN_FRONTEND=noninteractive
+    $SUDO apt-get update -qq
+    $SUDO apt-get install -y -qq $APT_PACKAGES >/dev/null
+  fi
+fi
+
+if [ ! -x .venv/bin/python ]; then
+  echo "bootstrap: creating .venv"
+  "$PYTHON" -m venv .venv
+fi
+PIP=".venv/bin/python -m pip"
+$PIP install -q --upgrade pip
+# torch is pinned here, not in pyproject.toml: the CPU wheel of this version
+if ! .venv/bin/python -c "import torch, sys; sys.exit(torch.__version__.split('+')[0] != '$TORCH_VERSION')" 2>/dev/null; then
+  echo "bootstrap: installing torch==$TORCH_VERSION"
+  $PIP install -q "torch==$TORCH_VERSION"
+fi
+echo "bootstrap: installing pixeldrive[dev]"
+$PIP install -q -e ".[dev]"
+echo "bootstrap: done (.venv/bin/pixeldrive --help)"

@@ -1,0 +1,47 @@
+import numpy as np
+import pytest
+
+from pixeldrive.sim import CarParams, Expert, RaceSim, expert_lap, generate_track, named_track
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 11])
+def test_expert_completes_normal_laps_without_leaving_the_road(seed):
+    r = expert_lap(generate_track(seed, "normal"))
+    assert r["completed"], r
+    assert r["max_abs_track_pos"] < 0.8
+    assert 30 < r["lap_time"] < 150
+
+
+@pytest.mark.parametrize("name", ["circle", "oval", "classic"])
+def test_expert_drives_named_tracks(name):
+    assert expert_lap(named_track(name))["completed"]
+
+
+def test_expert_brakes_hard_for_tight_corners():
+    tr = generate_track(0, "normal")
+    sim = RaceSim(tr)
+    ex = Expert(tr)
+    speed_at = np.zeros(tr.n)
+    braked = 0.0
+    while sim.laps < 1 and sim.time < 300:
+        steer, accel, brake = ex.act(sim)
+        braked = max(braked, brake)
+        sim.step(steer, accel, brake)
+        speed_at[sim._index] = sim.car.speed
+    tightest = int(np.abs(tr.curvature).argmax())
+    window = [(tightest + k) % tr.n for k in range(-5, 6)]
+    corner_speed = speed_at[window][speed_at[window] > 0].min()
+    straight_speed = np.percentile(speed_at[speed_at > 0], 95)
+    assert corner_speed < 0.5 * straight_speed
+    assert braked > 0.5
+
+
+def test_car_understeers_when_too_fast_for_a_corner():
+    p = CarParams()
+    tr = named_track("circle")
+    fast = RaceSim(tr, p)
+    fast.reset(speed=40.0)
+    for _ in range(20):
+        fast.step(0.55, 1.0, 0.0)  # steering for R=100 m, far above the grip limit at 40 m/s
+    assert fast.car.sliding
+    assert abs(fast.track_pos) > 1.0  # ran wide, off the road
