@@ -20,8 +20,14 @@ from .errors import (
 from .keyduty import DutyCycleScheduler, KeyBindings
 from .recording import NullActuator, Record, RecordingActuator
 from .safety import release_all
+from .uinput import UInputGamepad
+from .vgamepad_backend import VGamepad
+from .vjoy import VJoy
 
 BACKENDS: dict[str, Callable[..., Actuator]] = {
+    "uinput": UInputGamepad,
+    "vjoy": VJoy,
+    "vgamepad": VGamepad,
     "recording": RecordingActuator,
     "null": NullActuator,
 }
@@ -54,6 +60,9 @@ __all__ = [
     "NullActuator",
     "Record",
     "RecordingActuator",
+    "UInputGamepad",
+    "VGamepad",
+    "VJoy",
     "make_actuator",
     "release_all",
 ]
