@@ -1,33 +1,14 @@
-"""The `pixeldrive` command: parses arguments and dispatches; the work lives in the modules."""
+"""`pixeldrive sim`: drive the built-in sim with a scripted controller."""
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 
-from rich.console import Console
-
-from . import __version__
-
-console = Console(stderr=True)
-
-EPILOG = """\
-first steps:
-  pixeldrive sim --controller expert --episodes 1 --video out.mp4
-      drive the built-in sim with the scripted expert and write a video
-  pixeldrive train --source sim
-      train the default pixel agent on the built-in sim (a run folder under runs/)
-
-every command has its own --help, e.g. `pixeldrive sim --help`.
-"""
+from .common import console, track_arg
 
 
-def _track(value: str) -> int | str:
-    return int(value) if value.lstrip("-").isdigit() else value
-
-
-def _add_sim(sub: argparse._SubParsersAction) -> None:
+def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "sim", help="drive the built-in sim with a scripted controller (and record a video)",
         description="Drive the built-in racing sim with a scripted controller and print the "
@@ -38,7 +19,7 @@ def _add_sim(sub: argparse._SubParsersAction) -> None:
                    help="expert: pure pursuit with a curvature speed profile (uses ground truth)")
     p.add_argument("--episodes", type=int, default=1, help="episodes to drive")
     p.add_argument("--video", metavar="PATH", help="write an mp4 of the episodes")
-    p.add_argument("--track-seed", type=_track, default=0,
+    p.add_argument("--track-seed", type=track_arg, default=0,
                    help="track seed (int) or a named track: circle, oval, classic")
     p.add_argument("--difficulty", choices=("easy", "normal", "hard"), default="normal")
     p.add_argument("--camera", choices=("chase", "driver", "topdown"), default="chase")
@@ -46,11 +27,11 @@ def _add_sim(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-steps", type=int, default=3000, help="env steps before truncation")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode's reset")
     p.add_argument("--json", action="store_true", help="print one JSON object per episode")
-    p.set_defaults(func=_cmd_sim)
+    p.set_defaults(func=run)
 
 
-def _cmd_sim(args: argparse.Namespace) -> int:
-    from .drive import sim_demo
+def run(args: argparse.Namespace) -> int:
+    from ..drive import sim_demo
 
     if args.episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
@@ -70,35 +51,3 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     if args.video:
         console.print(f"video written to {args.video}")
     return 0
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="pixeldrive",
-        description="A driving agent that sees only pixels and acts only through a controller: "
-        "train it in the built-in racing sim, then let it drive any game on the screen.",
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--version", action="version", version=f"pixeldrive {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    _add_sim(sub)
-    return parser
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 2
-    try:
-        return int(args.func(args) or 0)
-    except KeyboardInterrupt:
-        console.print("[yellow]interrupted[/yellow]")
-        return 130
-    except (ValueError, FileNotFoundError, RuntimeError) as exc:
-        console.print(f"[red]error:[/red] {exc}")
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())
