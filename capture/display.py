@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
+import time
 from types import TracebackType
 from typing import Any
 
@@ -16,6 +18,8 @@ _START_XVFB_HINT = (
 
 # mss reads pixels as 32-bit BGRx words; other depths cannot be captured.
 _CAPTURABLE_DEPTHS = (24, 32)
+# Seconds to wait for the X server to exit on SIGTERM before pyvirtualdisplay kills it.
+_STOP_TIMEOUT = 2.0
 
 
 def resolve_display_name(name: str | None = None) -> str | None:
@@ -151,6 +155,10 @@ class VirtualDisplay:
         # An explicit display number goes on the server's command line; with -displayfd (which
         # pyvirtualdisplay uses when the server supports it) the server then reports that number.
         extra_args = [f":{self._requested}"] if self._requested is not None else []
+        # Without -noreset the server resets itself whenever its last client disconnects, and
+        # a connection made during that reset is dropped: between one capture and the next, or
+        # while a game restarts, that turns into random "cannot open display" failures.
+        extra_args.append("-noreset")
         server = Display(
             visible=self.visible,
             size=self.size,
@@ -196,8 +204,19 @@ class VirtualDisplay:
     def _stop_server(self) -> None:
         server, self._server = self._server, None
         self._name = None
-        if server is not None:
-            server.stop()
+        if server is None:
+            return
+        # pyvirtualdisplay stops the server with SIGKILL, which leaves its socket file behind in
+        # /tmp/.X11-unix; SIGTERM lets it clean up, so display numbers do not pile up.
+        if server.is_alive():
+            try:
+                os.kill(server.pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+            deadline = time.monotonic() + _STOP_TIMEOUT
+            while server.is_alive() and time.monotonic() < deadline:
+                time.sleep(0.01)
+        server.stop()
 
     def __enter__(self) -> VirtualDisplay:
         return self.start()
