@@ -1,0 +1,304 @@
+"""Exploration: epsilon schedules, epsilon-greedy action choice, and action noise.
+
+``EpsilonSchedule`` takes the fields of the training language's strategy block as they are named
+there: ``epsilon``, ``method`` (linear | exponential | none), ``epsilon_decay``,
+``epsilon_decay_start``, ``min_epsilon`` and ``epsilon_decay_per_step``. For the discrete agent
+(DQN) epsilon is the probability of a random action; for the continuous agents (DDPG, TD3) it
+scales the action noise.
+
+Every object has ``state_dict()`` / ``load_state_dict()`` holding plain numbers, lists and the
+numpy generator's ``bit_generator.state`` (a dict of str and int), all JSON-able, so a resumed run
+continues the same schedule and the same noise sequence.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, Literal, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+Method = Literal["linear", "exponential", "none"]
+METHODS: tuple[str, ...] = ("linear", "exponential", "none")
+STRATEGY_FIELDS: tuple[str, ...] = (
+    "epsilon",
+    "method",
+    "epsilon_decay",
+    "epsilon_decay_start",
+    "min_epsilon",
+    "epsilon_decay_per_step",
+)
+
+# Linear decay by float steps can land a hair above the floor (1.0 - 99 * 0.01 > 0.01); values
+# this close count as having reached it, so the floor is hit at the step the arithmetic says.
+_FLOOR_TOLERANCE = 1e-9
+
+
+def as_generator(rng: np.random.Generator | int | None) -> np.random.Generator:
+    """A generator as given, or a new one seeded with ``rng``."""
+    return rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+
+
+def _per_dim(value: ArrayLike, size: int, name: str) -> np.ndarray:
+    array = np.asarray(value, dtype=np.float64)
+    if array.ndim > 1 or (array.ndim == 1 and array.shape[0] != size):
+        raise ValueError(f"{name} must be a scalar or have {size} values, got shape {array.shape}")
+    return np.broadcast_to(array, (size,)).copy()
+
+
+class EpsilonSchedule:
+    """Epsilon as a function of t, counted in episodes, or in env steps when
+    ``epsilon_decay_per_step``. Epsilon stays at ``epsilon`` up to t = ``epsilon_decay_start``,
+    then, after k more units:
+
+    * linear: ``max(epsilon - k * epsilon_decay, min_epsilon)``
+    * exponential: ``max(epsilon * epsilon_decay**k, min_epsilon)``
+    * none: ``epsilon``
+    """
+
+    def __init__(
+        self,
+        epsilon: float = 1.0,
+        method: Method = "linear",
+        epsilon_decay: float = 0.0,
+        epsilon_decay_start: int = 0,
+        min_epsilon: float = 0.0,
+        epsilon_decay_per_step: bool = False,
+    ) -> None:
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+        if epsilon < 0.0 or min_epsilon < 0.0:
+            raise ValueError("epsilon and min_epsilon must not be negative")
+        if method != "none" and min_epsilon > epsilon:
+            raise ValueError(f"min_epsilon {min_epsilon} is above epsilon {epsilon}")
+        if method == "linear" and epsilon_decay < 0.0:
+            raise ValueError(f"linear epsilon_decay must not be negative, got {epsilon_decay}")
+        if method == "exponential" and not 0.0 < epsilon_decay <= 1.0:
+            raise ValueError(f"exponential epsilon_decay must be in (0, 1], got {epsilon_decay}")
+        if epsilon_decay_start < 0:
+            raise ValueError(f"epsilon_decay_start must not be negative, got {epsilon_decay_start}")
+        self.epsilon = float(epsilon)
+        self.method = method
+        self.epsilon_decay = float(epsilon_decay)
+        self.epsilon_decay_start = int(epsilon_decay_start)
+        self.min_epsilon = float(min_epsilon)
+        self.epsilon_decay_per_step = bool(epsilon_decay_per_step)
+        self.t = 0
+
+    @classmethod
+    def from_strategy(cls, strategy: Mapping[str, Any]) -> EpsilonSchedule:
+        """A schedule from a strategy block; its other fields (noise parameters) are left out."""
+        return cls(**{name: strategy[name] for name in STRATEGY_FIELDS if name in strategy})
+
+    @property
+    def unit(self) -> str:
+        return "step" if self.epsilon_decay_per_step else "episode"
+
+    def value_at(self, t: int) -> float:
+        k = max(0, t - self.epsilon_decay_start)
+        if self.method == "none" or k == 0:
+            return self.epsilon
+        if self.method == "linear":
+            value = self.epsilon - k * self.epsilon_decay
+        else:
+            value = self.epsilon * self.epsilon_decay**k
+        if value <= self.min_epsilon + _FLOOR_TOLERANCE:
+            return self.min_epsilon
+        return value
+
+    @property
+    def value(self) -> float:
+        return self.value_at(self.t)
+
+    def step(self) -> float:
+        """Advance one unit; returns the new epsilon."""
+        self.t += 1
+        return self.value
+
+    def observe(self, episode_ended: bool) -> float:
+        """Call once per env step: advances every step, or at episode ends, as the unit says."""
+        if self.epsilon_decay_per_step or episode_ended:
+            self.step()
+        return self.value
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"t": self.t}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.t = int(state["t"])
+
+
+class EpsilonGreedy:
+    """With probability epsilon a uniformly random action (the greedy one included), else the
+    greedy action. Works on one action or on an array of them (vectorized envs)."""
+
+    def __init__(
+        self,
+        n_actions: int,
+        schedule: EpsilonSchedule,
+        rng: np.random.Generator | int | None = None,
+    ) -> None:
+        if n_actions < 1:
+            raise ValueError(f"n_actions must be at least 1, got {n_actions}")
+        if schedule.epsilon > 1.0:
+            raise ValueError(f"epsilon is a probability here, got {schedule.epsilon}")
+        self.n_actions = int(n_actions)
+        self.schedule = schedule
+        self.rng = as_generator(rng)
+
+    def select(self, greedy_action: int | np.ndarray) -> int | np.ndarray:
+        greedy = np.asarray(greedy_action, dtype=np.int64)
+        # Draw both numbers every call so the random stream does not depend on epsilon.
+        explore = self.rng.random(greedy.shape) < self.schedule.value
+        random_action = self.rng.integers(self.n_actions, size=greedy.shape)
+        chosen = np.where(explore, random_action, greedy)
+        return int(chosen) if chosen.ndim == 0 else chosen
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"schedule": self.schedule.state_dict(), "rng": self.rng.bit_generator.state}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.schedule.load_state_dict(state["schedule"])
+        self.rng.bit_generator.state = dict(state["rng"])
+
+
+class ActionNoise(Protocol):
+    def reset(self) -> None: ...
+
+    def sample(self) -> np.ndarray: ...
+
+    def state_dict(self) -> dict[str, Any]: ...
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None: ...
+
+
+class OrnsteinUhlenbeckNoise:
+    """Temporally correlated noise, x += theta (mu - x) dt + sigma sqrt(dt) N(0, 1), one process
+    per action dimension (steer, accel, brake); scalars apply to every dimension.
+
+    The state persists between calls and ``reset()`` (at an episode start) puts it back at ``x0``,
+    by default ``mu``. As a discrete AR(1) process with a = 1 - theta dt the stationary std is
+    sigma sqrt(dt / (1 - a**2)), about sigma / sqrt(2 theta) for small theta dt.
+    """
+
+    def __init__(
+        self,
+        theta: ArrayLike,
+        mu: ArrayLike,
+        sigma: ArrayLike,
+        dt: float = 1.0,
+        size: int = 3,
+        rng: np.random.Generator | int | None = None,
+        x0: ArrayLike | None = None,
+    ) -> None:
+        self.theta = _per_dim(theta, size, "theta")
+        self.mu = _per_dim(mu, size, "mu")
+        self.sigma = _per_dim(sigma, size, "sigma")
+        if dt <= 0.0:
+            raise ValueError(f"dt must be positive, got {dt}")
+        # Outside 0 <= theta dt < 2 the discrete update does not settle (|1 - theta dt| >= 1).
+        if np.any(self.theta * dt < 0.0) or np.any(self.theta * dt >= 2.0):
+            raise ValueError(f"theta * dt must be in [0, 2), got {self.theta * dt}")
+        if np.any(self.sigma < 0.0):
+            raise ValueError(f"sigma must not be negative, got {self.sigma}")
+        self.dt = float(dt)
+        self.size = int(size)
+        self.x0 = self.mu.copy() if x0 is None else _per_dim(x0, size, "x0")
+        self.rng = as_generator(rng)
+        self.x = self.x0.copy()
+
+    def stationary_std(self) -> np.ndarray:
+        a = 1.0 - self.theta * self.dt
+        with np.errstate(divide="ignore"):
+            return self.sigma * np.sqrt(self.dt / (1.0 - a**2))
+
+    def reset(self) -> None:
+        self.x = self.x0.copy()
+
+    def sample(self) -> np.ndarray:
+        shock = self.rng.standard_normal(self.size)
+        self.x = (
+            self.x
+            + self.theta * (self.mu - self.x) * self.dt
+            + self.sigma * np.sqrt(self.dt) * shock
+        )
+        return self.x.astype(np.float32)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"x": self.x.tolist(), "rng": self.rng.bit_generator.state}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.x = _per_dim(state["x"], self.size, "x")
+        self.rng.bit_generator.state = dict(state["rng"])
+
+
+class GaussianNoise:
+    """Independent noise sigma * N(0, 1) per dimension (TD3's exploration noise)."""
+
+    def __init__(
+        self,
+        sigma: ArrayLike,
+        size: int = 3,
+        rng: np.random.Generator | int | None = None,
+    ) -> None:
+        self.sigma = _per_dim(sigma, size, "sigma")
+        if np.any(self.sigma < 0.0):
+            raise ValueError(f"sigma must not be negative, got {self.sigma}")
+        self.size = int(size)
+        self.rng = as_generator(rng)
+
+    def reset(self) -> None:
+        """Nothing to reset: the noise has no memory."""
+
+    def sample(self) -> np.ndarray:
+        return (self.sigma * self.rng.standard_normal(self.size)).astype(np.float32)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"rng": self.rng.bit_generator.state}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.rng.bit_generator.state = dict(state["rng"])
+
+
+class NoisyContinuousExploration:
+    """action = clip(policy_action + epsilon * noise, low, high); without a schedule epsilon is 1.
+
+    Call ``reset()`` at every episode start, so OU noise restarts from x0.
+    """
+
+    def __init__(
+        self,
+        noise: ActionNoise,
+        schedule: EpsilonSchedule | None,
+        low: ArrayLike,
+        high: ArrayLike,
+    ) -> None:
+        self.noise = noise
+        self.schedule = schedule
+        self.low = np.asarray(low, dtype=np.float64)
+        self.high = np.asarray(high, dtype=np.float64)
+        if np.any(self.low > self.high):
+            raise ValueError(f"low {self.low} is above high {self.high}")
+
+    @property
+    def epsilon(self) -> float:
+        return 1.0 if self.schedule is None else self.schedule.value
+
+    def reset(self) -> None:
+        self.noise.reset()
+
+    def select(self, policy_action: ArrayLike) -> np.ndarray:
+        action = np.asarray(policy_action, dtype=np.float64) + self.epsilon * self.noise.sample()
+        return np.clip(action, self.low, self.high).astype(np.float32)
+
+    def state_dict(self) -> dict[str, Any]:
+        state: dict[str, Any] = {"noise": self.noise.state_dict()}
+        if self.schedule is not None:
+            state["schedule"] = self.schedule.state_dict()
+        return state
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.noise.load_state_dict(state["noise"])
+        if self.schedule is not None:
+            self.schedule.load_state_dict(state["schedule"])

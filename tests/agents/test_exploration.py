@@ -1,0 +1,269 @@
+"""Exploration: schedules hit their documented values; noise has the statistics it claims."""
+
+import json
+
+import numpy as np
+import pytest
+
+from pixeldrive.agents.exploration import (
+    EpsilonGreedy,
+    EpsilonSchedule,
+    GaussianNoise,
+    NoisyContinuousExploration,
+    OrnsteinUhlenbeckNoise,
+)
+
+
+def test_linear_schedule_holds_until_decay_start_then_reaches_min_exactly_and_stays():
+    schedule = EpsilonSchedule(
+        epsilon=1.0, method="linear", epsilon_decay=0.1, epsilon_decay_start=10, min_epsilon=0.05
+    )
+    assert [schedule.value_at(t) for t in range(11)] == [1.0] * 11
+    assert schedule.value_at(11) == pytest.approx(0.9)
+    assert schedule.value_at(19) == pytest.approx(0.1)
+    # 0.95 / 0.1 = 9.5 decays: the floor comes at the 10th, episode 20.
+    assert schedule.value_at(19) > 0.05
+    assert all(schedule.value_at(t) == 0.05 for t in range(20, 1000))
+
+
+def test_linear_schedule_floor_despite_float_rounding():
+    # 1.0 - 99 * 0.01 is 0.010000000000000009 in floats.
+    schedule = EpsilonSchedule(epsilon=1.0, method="linear", epsilon_decay=0.01, min_epsilon=0.01)
+    assert schedule.value_at(98) == pytest.approx(0.02)
+    assert schedule.value_at(99) == 0.01
+    assert schedule.value_at(100) == 0.01
+
+
+def test_exponential_schedule_is_epsilon_times_decay_to_the_k_floored():
+    schedule = EpsilonSchedule(
+        epsilon=0.8,
+        method="exponential",
+        epsilon_decay=0.9,
+        epsilon_decay_start=5,
+        min_epsilon=0.01,
+    )
+    assert all(schedule.value_at(t) == 0.8 for t in range(6))
+    for k in range(1, 200):
+        assert schedule.value_at(5 + k) == pytest.approx(max(0.8 * 0.9**k, 0.01), rel=1e-12)
+    # 0.8 * 0.9**41 = 0.0106, 0.8 * 0.9**42 = 0.0096.
+    assert schedule.value_at(5 + 41) > 0.01
+    assert schedule.value_at(5 + 42) == 0.01
+
+
+def test_none_schedule_is_constant():
+    schedule = EpsilonSchedule(epsilon=0.3, method="none", epsilon_decay=0.5)
+    assert {schedule.value_at(t) for t in range(100)} == {0.3}
+
+
+def test_step_and_observe_follow_the_unit():
+    per_episode = EpsilonSchedule(epsilon=1.0, epsilon_decay=0.25, min_epsilon=0.0)
+    assert per_episode.unit == "episode"
+    assert per_episode.observe(episode_ended=False) == 1.0
+    assert per_episode.observe(episode_ended=False) == 1.0
+    assert per_episode.observe(episode_ended=True) == 0.75
+    assert per_episode.t == 1
+
+    per_step = EpsilonSchedule(epsilon=1.0, epsilon_decay=0.25, epsilon_decay_per_step=True)
+    assert per_step.unit == "step"
+    assert [per_step.observe(episode_ended=False) for _ in range(5)] == [0.75, 0.5, 0.25, 0.0, 0.0]
+
+    schedule = EpsilonSchedule(epsilon=1.0, epsilon_decay=0.1, epsilon_decay_start=2)
+    values = [schedule.step() for _ in range(6)]
+    assert values == [schedule.value_at(t) for t in range(1, 7)]
+    assert values[:2] == [1.0, 1.0]
+
+
+def test_from_strategy_reads_the_training_language_fields():
+    strategy = {
+        "epsilon": 0.9,
+        "method": "exponential",
+        "epsilon_decay": 0.5,
+        "epsilon_decay_start": 3,
+        "min_epsilon": 0.1,
+        "epsilon_decay_per_step": True,
+        "theta": [0.6, 1.0, 1.0],
+    }
+    schedule = EpsilonSchedule.from_strategy(strategy)
+    assert schedule.method == "exponential" and schedule.unit == "step"
+    assert schedule.value_at(3) == 0.9
+    assert schedule.value_at(4) == pytest.approx(0.45)
+    assert schedule.value_at(100) == 0.1
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"method": "cosine"},
+        {"epsilon": 0.1, "min_epsilon": 0.2},
+        {"method": "exponential", "epsilon_decay": 1.5},
+        {"method": "exponential", "epsilon_decay": 0.0},
+        {"method": "linear", "epsilon_decay": -0.1},
+        {"epsilon_decay_start": -1},
+    ],
+)
+def test_schedule_rejects_bad_fields(kwargs):
+    with pytest.raises(ValueError):
+        EpsilonSchedule(**kwargs)
+
+
+def test_schedule_state_dict_round_trip():
+    schedule = EpsilonSchedule(epsilon=1.0, epsilon_decay=0.01, epsilon_decay_per_step=True)
+    for _ in range(37):
+        schedule.step()
+    resumed = EpsilonSchedule(epsilon=1.0, epsilon_decay=0.01, epsilon_decay_per_step=True)
+    resumed.load_state_dict(json.loads(json.dumps(schedule.state_dict())))
+    assert resumed.value == schedule.value == pytest.approx(0.63)
+
+
+def test_epsilon_greedy_extremes_and_rate():
+    n = 5
+    greedy = EpsilonGreedy(n, EpsilonSchedule(epsilon=0.0, method="none"), rng=0)
+    assert all(greedy.select(3) == 3 for _ in range(1000))
+
+    uniform = EpsilonGreedy(n, EpsilonSchedule(epsilon=1.0, method="none"), rng=1)
+    counts = np.bincount([uniform.select(3) for _ in range(10_000)], minlength=n)
+    assert counts.sum() == 10_000 and np.all(np.abs(counts / 10_000 - 1 / n) < 0.02)
+
+    partial = EpsilonGreedy(n, EpsilonSchedule(epsilon=0.3, method="none"), rng=2)
+    actions = partial.select(np.full(20_000, 3))
+    assert actions.shape == (20_000,)
+    # A random action is the greedy one 1/n of the time.
+    assert np.mean(actions != 3) == pytest.approx(0.3 * (1 - 1 / n), abs=0.015)
+
+
+def test_epsilon_greedy_follows_its_schedule_and_resumes():
+    schedule = EpsilonSchedule(epsilon=1.0, epsilon_decay=0.5, epsilon_decay_per_step=True)
+    selector = EpsilonGreedy(1053, schedule, rng=3)
+    selector.select(0)
+    schedule.step()
+    schedule.step()
+    assert all(selector.select(7) == 7 for _ in range(200))
+
+    resumed = EpsilonGreedy(1053, EpsilonSchedule(epsilon=1.0, epsilon_decay=0.001), rng=4)
+    original = EpsilonGreedy(1053, EpsilonSchedule(epsilon=1.0, epsilon_decay=0.001), rng=5)
+    for _ in range(10):
+        original.select(0)
+        original.schedule.step()
+    resumed.load_state_dict(json.loads(json.dumps(original.state_dict())))
+    assert [original.select(0) for _ in range(50)] == [resumed.select(0) for _ in range(50)]
+
+
+def ar1_stationary_std(theta, sigma, dt):
+    a = 1.0 - theta * dt
+    return sigma * np.sqrt(dt / (1.0 - a * a))
+
+
+def test_ou_noise_has_the_stationary_mean_and_std_of_its_ar1_process():
+    theta = np.array([0.15, 0.6, 1.0])
+    mu = np.array([0.0, 0.5, -0.1])
+    sigma = np.array([0.3, 0.1, 0.05])
+    noise = OrnsteinUhlenbeckNoise(theta, mu, sigma, dt=1.0, rng=6)
+    samples = np.array([noise.sample() for _ in range(100_000)])[1000:]
+    np.testing.assert_allclose(samples.mean(axis=0), mu, atol=0.02)
+    expected_std = ar1_stationary_std(theta, sigma, 1.0)
+    np.testing.assert_allclose(samples.std(axis=0), expected_std, rtol=0.03)
+    np.testing.assert_allclose(noise.stationary_std(), expected_std)
+    # Correlation one step apart is 1 - theta dt: the noise is temporally correlated.
+    lag1 = [np.corrcoef(samples[:-1, d], samples[1:, d])[0, 1] for d in range(3)]
+    np.testing.assert_allclose(lag1, 1.0 - theta, atol=0.02)
+
+
+def test_ou_noise_with_small_dt_matches_the_exact_std():
+    theta, sigma, dt = np.array([0.5, 2.0, 5.0]), np.array([0.3, 0.1, 0.2]), 0.1
+    noise = OrnsteinUhlenbeckNoise(theta, 0.0, sigma, dt=dt, rng=16)
+    samples = np.array([noise.sample() for _ in range(60_000)])[2000:]
+    np.testing.assert_allclose(samples.std(axis=0), ar1_stationary_std(theta, sigma, dt), rtol=0.05)
+
+
+def test_ou_small_theta_std_approaches_sigma_over_sqrt_two_theta():
+    noise = OrnsteinUhlenbeckNoise(theta=0.01, mu=0.0, sigma=0.2, dt=0.1, size=1)
+    assert noise.stationary_std()[0] == pytest.approx(0.2 / np.sqrt(2 * 0.01), rel=1e-3)
+
+
+def test_ou_without_noise_reverts_to_mu_geometrically():
+    theta = np.array([0.1, 0.5, 0.9])
+    mu = np.array([0.0, 0.5, -0.1])
+    noise = OrnsteinUhlenbeckNoise(theta, mu, sigma=0.0, dt=0.5, x0=[2.0, -1.0, 3.0])
+    x0 = np.array([2.0, -1.0, 3.0])
+    for k in range(1, 30):
+        expected = mu + (x0 - mu) * (1.0 - theta * 0.5) ** k
+        np.testing.assert_allclose(noise.sample(), expected, rtol=1e-6, atol=1e-7)
+    noise.reset()
+    np.testing.assert_array_equal(noise.x, x0)
+
+
+def test_ou_scalars_broadcast_and_sizes_are_checked():
+    noise = OrnsteinUhlenbeckNoise(theta=0.15, mu=0.0, sigma=0.2, size=3, rng=7)
+    assert noise.sample().shape == (3,) and noise.sample().dtype == np.float32
+    np.testing.assert_array_equal(noise.theta, [0.15, 0.15, 0.15])
+    with pytest.raises(ValueError):
+        OrnsteinUhlenbeckNoise(theta=[0.1, 0.2], mu=0.0, sigma=0.2, size=3)
+    with pytest.raises(ValueError):
+        OrnsteinUhlenbeckNoise(theta=2.5, mu=0.0, sigma=0.2, dt=1.0)
+
+
+def test_ou_state_dict_round_trip_continues_the_same_path():
+    args = ([0.6, 1.0, 1.0], [0.0, 0.5, -0.1], [0.3, 0.1, 0.05])
+    original = OrnsteinUhlenbeckNoise(*args, rng=8)
+    for _ in range(25):
+        original.sample()
+    resumed = OrnsteinUhlenbeckNoise(*args, rng=9)
+    resumed.load_state_dict(json.loads(json.dumps(original.state_dict())))
+    for _ in range(25):
+        np.testing.assert_array_equal(original.sample(), resumed.sample())
+
+
+def test_gaussian_noise_per_dimension_sigma():
+    noise = GaussianNoise([0.3, 0.1, 0.0], rng=10)
+    samples = np.array([noise.sample() for _ in range(40_000)])
+    np.testing.assert_allclose(samples.mean(axis=0), 0.0, atol=0.01)
+    np.testing.assert_allclose(samples.std(axis=0), [0.3, 0.1, 0.0], rtol=0.03, atol=1e-12)
+    resumed = GaussianNoise([0.3, 0.1, 0.0], rng=11)
+    resumed.load_state_dict(json.loads(json.dumps(noise.state_dict())))
+    np.testing.assert_array_equal(noise.sample(), resumed.sample())
+
+
+LOW, HIGH = [-1.0, 0.0, 0.0], [1.0, 1.0, 1.0]
+
+
+def test_continuous_exploration_clips_to_the_bounds():
+    explorer = NoisyContinuousExploration(GaussianNoise(5.0, rng=12), None, LOW, HIGH)
+    actions = np.array([explorer.select([0.9, 0.05, 0.95]) for _ in range(2000)])
+    assert actions.dtype == np.float32
+    assert np.all(actions >= LOW) and np.all(actions <= HIGH)
+    # Noise this large reaches both bounds on every dimension.
+    assert np.all(actions.min(axis=0) == LOW) and np.all(actions.max(axis=0) == HIGH)
+
+
+def test_continuous_exploration_scales_noise_by_epsilon():
+    policy_action = np.array([0.1, 0.4, 0.2])
+    schedule = EpsilonSchedule(epsilon=0.5, method="linear", epsilon_decay=0.25, min_epsilon=0.0)
+    explorer = NoisyContinuousExploration(GaussianNoise(0.1, rng=13), schedule, LOW, HIGH)
+    reference = GaussianNoise(0.1, rng=13)
+    for epsilon in (0.5, 0.25, 0.0):
+        assert explorer.epsilon == epsilon
+        expected = np.clip(policy_action + epsilon * reference.sample(), LOW, HIGH)
+        np.testing.assert_allclose(explorer.select(policy_action), expected, rtol=1e-6)
+        schedule.step()
+    assert explorer.epsilon == 0.0
+    np.testing.assert_allclose(explorer.select(policy_action), policy_action, rtol=1e-6)
+
+
+def test_continuous_exploration_reset_and_resume():
+    def make(seed):
+        noise = OrnsteinUhlenbeckNoise(
+            [0.6, 1.0, 1.0], [0.0, 0.5, -0.1], [0.3, 0.1, 0.05], rng=seed
+        )
+        return NoisyContinuousExploration(noise, EpsilonSchedule(epsilon=1.0), LOW, HIGH)
+
+    original = make(14)
+    for _ in range(10):
+        original.select([0.0, 0.5, 0.0])
+    resumed = make(15)
+    resumed.load_state_dict(json.loads(json.dumps(original.state_dict())))
+    for _ in range(10):
+        np.testing.assert_array_equal(
+            original.select([0.0, 0.5, 0.0]), resumed.select([0.0, 0.5, 0.0])
+        )
+    original.reset()
+    np.testing.assert_array_equal(original.noise.x, [0.0, 0.5, -0.1])
