@@ -42,9 +42,13 @@ MODES: tuple[str, ...] = ("buffer", "online", "combined")
 
 
 class Batch(NamedTuple):
-    """A minibatch; B is the batch size."""
+    """A minibatch; B is the batch size.
 
-    obs: np.ndarray  # (B, *obs_shape), the observation dtype
+    For image observations ``obs`` and ``next_obs`` are the two halves of one (B, 2 * stack,
+    H, W) array: disjoint views, not C-contiguous along the batch axis.
+    """
+
+    obs: np.ndarray  # (B, *obs_shape), the observation dtype (images: a view, see below)
     actions: np.ndarray  # (B, *action_shape), the action dtype
     rewards: np.ndarray  # (B,) float32, the n-step discounted reward sum
     next_obs: np.ndarray  # (B, *obs_shape), the observation after the summed steps
@@ -286,8 +290,13 @@ class ReplayMemory:
         discounts = np.where(terminated, 0.0, self.gamma**steps).astype(np.float32)
         last_slots = last % self.capacity
         if self.images:
-            obs = self._rebuild(self._frame[slots] - 1, self._first_frame[slots])
-            next_obs = self._rebuild(self._frame[last_slots], self._first_frame[last_slots])
+            obs_ids = self._stack_ids(self._frame[slots] - 1, self._first_frame[slots])
+            next_ids = self._stack_ids(self._frame[last_slots], self._first_frame[last_slots])
+            # One gather into one array for both: for large batches a single allocation is
+            # markedly faster than two. The halves are disjoint, so neither aliases the other.
+            ids = np.concatenate([obs_ids, next_ids], axis=1) % self.frame_capacity
+            frames = self._frames[ids]
+            obs, next_obs = frames[:, : self.stack], frames[:, self.stack :]
         else:
             obs = self._obs[slots]
             next_obs = self._next_obs[last_slots]
@@ -301,11 +310,11 @@ class ReplayMemory:
             indices=indices,
         )
 
-    def _rebuild(self, newest: np.ndarray, first: np.ndarray) -> np.ndarray:
+    def _stack_ids(self, newest: np.ndarray, first: np.ndarray) -> np.ndarray:
+        """Global frame indices of the stacks ending at ``newest``, shape (B, stack)."""
         # Frames before the episode's first frame belong to another episode; the env padded
         # with the first frame there, so clamp to it.
-        frame_ids = np.maximum(newest[:, None] + self._stack_offsets, first[:, None])
-        return self._frames[frame_ids % self.frame_capacity]
+        return np.maximum(newest[:, None] + self._stack_offsets, first[:, None])
 
     def _n_step(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """n-step reward sums, whether the episode terminated within them, and the index of the
