@@ -23,11 +23,14 @@ _OVERRUN_TOLERANCE = 0.1
 _RATE_WINDOW = 120
 
 
-@dataclass(frozen=True)
+# eq=False: comparing frames field by field would compare arrays, whose truth is ambiguous.
+@dataclass(frozen=True, eq=False)
 class Frame:
     """One captured frame.
 
-    ``image`` is HxWx3 uint8 RGB, C-contiguous. ``duplicate`` is True when the pixels are
+    ``image`` is HxWx3 uint8 RGB, C-contiguous. ``timestamp`` is ``time.monotonic()`` when the
+    grab was issued, ``index`` counts grabs from 0 and ``region`` is the screen rectangle read.
+    ``duplicate`` is True when the pixels are
     identical to the previous grab of the same region, which is what a game rendering slower than
     we grab looks like; a caller can skip such frames or call :meth:`ScreenCapture.wait_next`.
     """
@@ -216,25 +219,26 @@ class ScreenCapture:
         if self._closed:
             raise CaptureError("ScreenCapture is closed")
 
-    def _pace(self) -> None:
+    def _pace(self) -> float:
+        """Sleep until the next slot is due; return the time the grab starts."""
         if self._period is None:
-            return
+            return time.monotonic()
         with self._pace_lock:
             now = time.monotonic()
             due = now if self._next_due is None else self._next_due
             wait = due - now
             if wait > 0:
                 time.sleep(wait)
-            else:
-                if -wait > self._period * _OVERRUN_TOLERANCE:
-                    with self._lock:
-                        self._overruns += 1
-                # Restart the schedule from now instead of bursting to catch up: a burst of
-                # back-to-back frames would be no use to a controller running at 1/fps.
-                due = now
-            # Scheduling from the ideal slot, not from when sleep returned, keeps sleep's
-            # overshoot from accumulating into a lower rate.
-            self._next_due = due + self._period
+                now = time.monotonic()
+            elif -wait > self._period * _OVERRUN_TOLERANCE:
+                with self._lock:
+                    self._overruns += 1
+            # The next slot counts from when this grab really starts, not from its ideal slot:
+            # an oversleep then costs a little average rate instead of squeezing the next frame
+            # closer, so a controller never sees two frames less than 1/fps apart. After an
+            # overrun this also restarts the schedule instead of bursting to catch up.
+            self._next_due = now + self._period
+            return now
 
     def _grab_raw(self) -> tuple[bytearray, Region]:
         import mss
@@ -262,8 +266,7 @@ class ScreenCapture:
     def grab(self) -> Frame:
         """Grab one frame, first sleeping as needed to keep to the target ``fps``."""
         self._check_open()
-        self._pace()
-        start = time.monotonic()
+        start = self._pace()
         raw, area = self._grab_raw()
         image = bgra_to_rgb(raw, area.width, area.height)
         elapsed = time.monotonic() - start

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import time
 
 import numpy as np
@@ -15,6 +16,7 @@ from capture import (
     WindowHiddenError,
     WindowNotFoundError,
     X11Connection,
+    XlibMissingError,
     find_window,
     list_windows,
     window_region,
@@ -38,6 +40,13 @@ def test_find_by_substring_exact_and_regex(vdisplay, tk_window) -> None:
         find_window("(", name, match="regex")
     with pytest.raises(ValueError, match="match mode"):
         find_window("Alpha", name, match="fuzzy")  # type: ignore[arg-type]
+
+
+def test_unicode_title_is_found_case_insensitively(vdisplay, tk_window) -> None:
+    window = tk_window("Nürburgring Ω Nordschleife", x=60, y=70)
+    found = find_window("NÜRBURGRING ω", vdisplay.name)
+    assert found.title == window.title
+    assert found.region == Region(60, 70, WIDTH, HEIGHT)
 
 
 def test_exact_title_beats_longer_substring_match(vdisplay, tk_window) -> None:
@@ -126,3 +135,18 @@ def test_reparented_window_reports_root_coordinates(vdisplay, tk_window) -> None
         np.testing.assert_array_equal(image, expected)
     finally:
         xdisplay.close()
+
+
+def test_missing_python_xlib_names_the_extra(
+    vdisplay, tk_window, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    window = tk_window()
+    # A None entry makes `import Xlib` fail, as it does when python-xlib is not installed.
+    monkeypatch.setitem(sys.modules, "Xlib", None)
+    with pytest.raises(XlibMissingError, match=r"pip install 'pixeldrive\[x11\]'"):
+        find_window(window.title, vdisplay.name)
+    with pytest.raises(XlibMissingError, match="python-xlib"):
+        ScreenCapture(window=window.title, display=vdisplay.name)
+    # Capturing a plain region never needs python-xlib.
+    with ScreenCapture(region=Region(40, 30, WIDTH, HEIGHT), display=vdisplay.name) as cap:
+        np.testing.assert_array_equal(cap.grab().image, expected_window_image())
