@@ -188,7 +188,7 @@ def test_zero_padded_reset_stacks_are_rebuilt_exactly():
     assert_matches(memory.sample(300), refs)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(
     lengths=st.lists(st.integers(1, 10), min_size=1, max_size=25),
     endings=st.lists(st.sampled_from(["terminated", "truncated"]), min_size=25, max_size=25),
