@@ -48,7 +48,7 @@ class Batch(NamedTuple):
     H, W) array: disjoint views, not C-contiguous along the batch axis.
     """
 
-    obs: np.ndarray  # (B, *obs_shape), the observation dtype (images: a view, see below)
+    obs: np.ndarray  # (B, *obs_shape), the observation dtype (images: a view, see above)
     actions: np.ndarray  # (B, *action_shape), the action dtype
     rewards: np.ndarray  # (B,) float32, the n-step discounted reward sum
     next_obs: np.ndarray  # (B, *obs_shape), the observation after the summed steps
