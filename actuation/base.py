@@ -47,7 +47,9 @@ class Actuator(ABC):
         if max_steer_rate is not None and not (
             math.isfinite(max_steer_rate) and max_steer_rate > 0
         ):
-            raise ValueError(f"max_steer_rate must be a positive number or None, got {max_steer_rate!r}")
+            raise ValueError(
+                f"max_steer_rate must be a positive number or None, got {max_steer_rate!r}"
+            )
         self._max_steer_rate = max_steer_rate
         self._clock = clock
         # Re-entrant so the signal handler, which runs on the main thread, can
@@ -96,7 +98,9 @@ class Actuator(ABC):
         target = Controls.coerce(controls)
         with self._lock:
             if self._closed:
-                raise ActuatorClosedError(f"{self!r} is closed; create a new actuator to send again")
+                raise ActuatorClosedError(
+                    f"{self!r} is closed; create a new actuator to send again"
+                )
             now = self._clock()
             limited = self._limit(target, now)
             self._apply(limited)

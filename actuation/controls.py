@@ -74,9 +74,7 @@ class Controls:
         except (TypeError, ValueError) as exc:
             raise ValueError(f"expected 3 numbers [steer, accel, brake], got {values!r}") from exc
         if array.shape != (3,):
-            raise ValueError(
-                f"expected 3 numbers [steer, accel, brake], got {array.size} values"
-            )
+            raise ValueError(f"expected 3 numbers [steer, accel, brake], got {array.size} values")
         return cls.clipped(float(array[0]), float(array[1]), float(array[2]))
 
     @classmethod

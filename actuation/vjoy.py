@@ -53,7 +53,9 @@ class VJoy(Actuator):
         axes = {"steer": steer_axis, "accel": accel_axis, "brake": brake_axis}
         for role, axis in axes.items():
             if axis not in _AXIS_NAMES:
-                raise ValueError(f"{role}_axis must be one of {', '.join(_AXIS_NAMES)}, got {axis!r}")
+                raise ValueError(
+                    f"{role}_axis must be one of {', '.join(_AXIS_NAMES)}, got {axis!r}"
+                )
         if len(set(axes.values())) != len(axes):
             raise ValueError(f"steer, accel and brake need three different axes, got {axes}")
         self.device_id = device_id
