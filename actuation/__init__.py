@@ -23,8 +23,10 @@ from .safety import release_all
 from .uinput import UInputGamepad
 from .vgamepad_backend import VGamepad
 from .vjoy import VJoy
+from .xtest import XTestKeyboard
 
 BACKENDS: dict[str, Callable[..., Actuator]] = {
+    "xtest": XTestKeyboard,
     "uinput": UInputGamepad,
     "vjoy": VJoy,
     "vgamepad": VGamepad,
@@ -39,9 +41,7 @@ def make_actuator(name: str, **kwargs: Any) -> Actuator:
     try:
         factory = BACKENDS[key]
     except (KeyError, TypeError):
-        raise ValueError(
-            f"unknown actuator {name!r}; valid names: {', '.join(BACKENDS)}"
-        ) from None
+        raise ValueError(f"unknown actuator {name!r}; valid names: {', '.join(BACKENDS)}") from None
     return factory(**kwargs)
 
 
@@ -63,6 +63,7 @@ __all__ = [
     "UInputGamepad",
     "VGamepad",
     "VJoy",
+    "XTestKeyboard",
     "make_actuator",
     "release_all",
 ]

@@ -45,9 +45,7 @@ def no_leaked_actuators() -> Iterator[None]:
 def child_env() -> dict[str, str]:
     """Environment for a child python that imports this checkout's ``actuation``."""
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(
-        p for p in (str(REPO_ROOT), env.get("PYTHONPATH", "")) if p
-    )
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO_ROOT), env.get("PYTHONPATH", "")) if p)
     return env
 
 

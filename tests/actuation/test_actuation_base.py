@@ -218,5 +218,5 @@ def test_make_actuator_unknown_name_lists_valid_names() -> None:
         make_actuator("joystick")
     message = str(info.value)
     assert "joystick" in message
-    for name in ("uinput", "vjoy", "vgamepad", "recording", "null"):
+    for name in ("xtest", "uinput", "vjoy", "vgamepad", "recording", "null"):
         assert name in message
