@@ -14,8 +14,9 @@ brake           ABS_Z         0 .. 255              lefttrigger
 accel           ABS_RZ        0 .. 255              righttrigger
 ==============  ============  ====================  ===============
 
-Steer is scaled symmetrically (``round(steer * 32767)``) so full left and
-full right are equally far from centre. The device also has the usual pad
+The sticks are declared -32768 .. 32767 and the triggers 0 .. 255, as xpad
+does; steer is scaled symmetrically (``round(steer * 32767)``) so full left
+and full right are equally far from centre. The device also has the usual pad
 buttons (A, B, X, Y, shoulders, back/start/guide, stick clicks); none is
 ever pressed, they are there so games classify it as a gamepad.
 """

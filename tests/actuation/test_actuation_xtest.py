@@ -7,7 +7,6 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
 from Xlib import XK, display
@@ -145,12 +144,11 @@ def test_unknown_key_name_is_rejected(xvfb_display) -> None:
         XTestKeyboard(xvfb_display, KeyBindings(accel="NoSuchKey"))
 
 
-def test_unreachable_display_names_it_and_the_fix(tmp_path) -> None:
-    n = next(n for n in range(140, 200) if not Path(f"/tmp/.X11-unix/X{n}").exists())
+def test_unreachable_display_names_it_and_the_fix() -> None:
     with pytest.raises(DeviceUnavailableError) as info:
-        XTestKeyboard(f":{n}")
+        XTestKeyboard(":149999")
     message = str(info.value)
-    assert f"':{n}'" in message and "Xvfb" in message and "DISPLAY" in message
+    assert "':149999'" in message and "Xvfb" in message and "DISPLAY" in message
 
 
 def test_no_display_at_all(monkeypatch) -> None:
