@@ -60,12 +60,13 @@ class VideoWriter:
             self._tmp.unlink()
 
 
-def make_controller(name: str, env: RaceEnv, seed: int | None) -> Callable[[], np.ndarray]:
-    """A function giving the next action for the env's current state."""
+def make_controller(name: str, env: RaceEnv, seed: int | None
+                    ) -> Callable[[np.ndarray], np.ndarray]:
+    """A function of the observation giving the next action (scripted ones ignore it)."""
     if name == "expert":
         cache: dict = {}
 
-        def expert_action() -> np.ndarray:
+        def expert_action(obs: np.ndarray) -> np.ndarray:
             track = env.sim.track
             if cache.get("track") is not track:
                 cache["track"], cache["expert"] = track, Expert(track, env.sim.params)
@@ -73,13 +74,14 @@ def make_controller(name: str, env: RaceEnv, seed: int | None) -> Callable[[], n
         return expert_action
     if name == "random":
         rng = np.random.default_rng(seed)
-        return lambda: rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)
+        return lambda obs: rng.uniform(env.action_space.low, env.action_space.high).astype(
+            np.float32)
     if name == "zero":
-        return lambda: np.zeros(3, np.float32)
+        return lambda obs: np.zeros(3, np.float32)
     raise ValueError(f"unknown controller {name!r}; choose one of {CONTROLLERS}")
 
 
-def run_episodes(env: gym.Env, act: Callable[[], np.ndarray], episodes: int,
+def run_episodes(env: gym.Env, act: Callable[[np.ndarray], object], episodes: int,
                  seed: int | None = None, video: VideoWriter | None = None,
                  on_episode: Callable[[EpisodeStats], None] | None = None) -> list[EpisodeStats]:
     """Run `episodes` episodes with `act`, optionally recording `render()` frames."""
@@ -91,7 +93,7 @@ def run_episodes(env: gym.Env, act: Callable[[], np.ndarray], episodes: int,
         while not done:
             if video is not None:
                 video.write(env.render())
-            obs, reward, terminated, truncated, info = env.step(act())
+            obs, reward, terminated, truncated, info = env.step(act(obs))
             total += reward
             speeds.append(info["speed"])
             off = off or info["off_track"]

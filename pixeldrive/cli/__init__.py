@@ -13,7 +13,7 @@ import sys
 from .. import __version__
 from .common import console
 
-COMMANDS = ["sim"]
+COMMANDS = ["sim", "train"]
 
 EPILOG = """\
 first steps:

@@ -75,7 +75,7 @@ class RaceEnv(gym.Env):
 
     def __init__(
         self,
-        track_seed: int | str | Sequence[int] = 0,
+        track_seed: int | str | Sequence[int | str] = 0,
         difficulty: str = "normal",
         obs_type: str = "pixels",
         size: int = 128,
@@ -102,7 +102,7 @@ class RaceEnv(gym.Env):
             self.track_pool: list[int | str] = [track_seed if isinstance(track_seed, str)
                                                 else int(track_seed)]
         else:
-            self.track_pool = [int(t) for t in track_seed]
+            self.track_pool = [t if isinstance(t, str) else int(t) for t in track_seed]
             if not self.track_pool:
                 raise ValueError("track_seed: the sequence of track seeds is empty")
         self.difficulty, self.obs_type, self.size, self.stack = difficulty, obs_type, size, stack

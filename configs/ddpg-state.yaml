@@ -1,0 +1,47 @@
+# DDPG on the TORCS-like low-dimensional state (angle, track_pos, speeds, 19 range finders): the baseline; OU noise.
+algorithm: ddpg
+env:
+  source: sim
+  track_seeds: 0-49
+  eval_track_seeds: 1000-1019
+  difficulty: normal
+  obs_type: state
+  action_repeat: 5
+  reward: torcs
+  start: random
+network:                 # the actor; the critic has its own trunk
+  state_hidden: [300, 600]
+  hidden: 600
+  batch_norm: false
+  share_encoder: false
+critic:
+  hidden: 600
+  batch_norm: false
+num_episodes: 100000
+num_max_steps: 3000
+total_steps: 300000
+discount_factor: 0.99
+training_interval: 1
+start_training_at: 1000
+evaluation_samples: 5
+eval_interval: 25000
+soft_target_update_rate: 0.001
+snapshot_interval: 50
+replay_memory:
+  mode: buffer
+  memory_size: 100000
+  sample_size: 32
+strategy:
+  method: ornstein_uhlenbeck
+  epsilon: 1.0
+  epsilon_decay_method: linear
+  epsilon_decay: 0.000005       # per step: noise scale 1.0 -> 0.5 over 100k steps
+  epsilon_decay_per_step: true
+  min_epsilon: 0.1
+  theta: [0.6, 1.0, 1.0]
+  mu: [0.0, 0.5, -0.1]
+  sigma: [0.3, 0.1, 0.05]
+actor_optimizer: {optimizer: adam, learning_rate: 0.0001}
+critic_optimizer: {optimizer: adam, learning_rate: 0.001}
+loss: mse
+clip_grad_norm: 10.0

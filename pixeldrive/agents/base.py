@@ -1,0 +1,141 @@
+"""What every agent shares: optimizers, target updates, losses, the `Agent` interface.
+
+An agent owns its networks, their targets, their optimizers and its exploration; the training
+loop (`pixeldrive.train`) owns the env, the replay memory and the counters. The loop talks to
+an agent only through `act`, `update`, `episode_start` and the state-dict methods below.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from ..config import OptimizerConfig, TrainConfig
+from .replay import Batch
+
+
+def make_optimizer(params: Iterable[nn.Parameter], cfg: OptimizerConfig) -> torch.optim.Optimizer:
+    params = list(params)
+    if cfg.optimizer == "adam":
+        return torch.optim.Adam(params, lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
+    if cfg.optimizer == "adamw":
+        return torch.optim.AdamW(params, lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
+    if cfg.optimizer == "rmsprop":
+        return torch.optim.RMSprop(params, lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
+    return torch.optim.SGD(params, lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
+
+
+@torch.no_grad()
+def soft_update(target: nn.Module, online: nn.Module, tau: float) -> None:
+    """target ← τ·online + (1 − τ)·target, buffers (batch-norm statistics) copied."""
+    for t, o in zip(target.parameters(), online.parameters(), strict=True):
+        t.lerp_(o, tau)
+    for t, o in zip(target.buffers(), online.buffers(), strict=True):
+        t.copy_(o)
+
+
+@torch.no_grad()
+def hard_update(target: nn.Module, online: nn.Module) -> None:
+    target.load_state_dict(online.state_dict())
+
+
+def td_loss(prediction: torch.Tensor, target: torch.Tensor, kind: str) -> torch.Tensor:
+    if kind == "huber":
+        return nn.functional.smooth_l1_loss(prediction, target)
+    return nn.functional.mse_loss(prediction, target)
+
+
+def clip_and_step(
+    loss: torch.Tensor,
+    optimizer: torch.optim.Optimizer,
+    params: list[nn.Parameter],
+    max_norm: float | None,
+) -> float:
+    """Backward, optional gradient-norm clipping, step; returns the gradient norm."""
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    norm = nn.utils.clip_grad_norm_(params, max_norm if max_norm else float("inf"))
+    optimizer.step()
+    return float(norm)
+
+
+def batch_tensors(batch: Batch, device: torch.device) -> dict[str, torch.Tensor]:
+    """Replay batch → tensors; observations stay uint8 (the encoder scales them)."""
+    return {
+        "obs": torch.from_numpy(np.ascontiguousarray(batch.obs)).to(device),
+        "actions": torch.from_numpy(np.ascontiguousarray(batch.actions)).to(device),
+        "rewards": torch.from_numpy(batch.rewards).to(device),
+        "next_obs": torch.from_numpy(np.ascontiguousarray(batch.next_obs)).to(device),
+        "discounts": torch.from_numpy(batch.discounts).to(device),
+    }
+
+
+class Agent(ABC):
+    """The interface the training loop, evaluation and play use."""
+
+    discrete: bool
+
+    def __init__(
+        self,
+        cfg: TrainConfig,
+        obs_shape: tuple[int, ...],
+        device: str | torch.device,
+        rng: np.random.Generator,
+    ) -> None:
+        self.cfg = cfg
+        self.obs_shape = tuple(obs_shape)
+        self.device = torch.device(device)
+        self.rng = rng
+        self.updates = 0
+
+    def _obs_tensor(self, obs: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(np.ascontiguousarray(obs)[None]).to(self.device)
+
+    @abstractmethod
+    def act(self, obs: np.ndarray, explore: bool) -> Any:
+        """An env action for one observation; with `explore`, the exploration strategy's."""
+
+    @abstractmethod
+    def update(self, batch: Batch) -> dict[str, float]:
+        """One gradient step on a replay batch; returns scalar metrics."""
+
+    @abstractmethod
+    def episode_start(self) -> None:
+        """Called at every reset (OU noise restarts here)."""
+
+    @property
+    @abstractmethod
+    def exploration_value(self) -> float:
+        """ε (or the noise scale) right now, for the progress display."""
+
+    @abstractmethod
+    def observe_step(self, episode_ended: bool) -> None:
+        """Advance the exploration schedule by one env step."""
+
+    # -- checkpointing ---------------------------------------------------------------------
+    @abstractmethod
+    def modules(self) -> dict[str, nn.Module]:
+        """Every network to save, targets included, by name."""
+
+    @abstractmethod
+    def optimizers(self) -> dict[str, torch.optim.Optimizer]: ...
+
+    @abstractmethod
+    def exploration_state(self) -> dict[str, Any]: ...
+
+    @abstractmethod
+    def load_exploration_state(self, state: Mapping[str, Any]) -> None: ...
+
+    def policy_module(self) -> nn.Module:
+        """The network that maps observations to actions (what `play` needs)."""
+        return self.modules()["online"] if "online" in self.modules() else self.modules()["actor"]
+
+    def train_mode(self, training: bool) -> None:
+        for name, m in self.modules().items():
+            if not name.startswith("target"):
+                m.train(training)

@@ -1,0 +1,171 @@
+"""DDPG: a deterministic actor (tanh steer, sigmoid pedals) and a critic Q(s, a).
+
+With `network.share_encoder` one CNN serves both: the critic loss trains it, the actor loss
+does not (it sees detached features), and each update runs the encoder once on the batch and
+once (target) on the next observations — no pass is repeated.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from copy import deepcopy
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from models import build_actor_critic
+
+from ..config import TrainConfig
+from .base import Agent, batch_tensors, clip_and_step, make_optimizer, soft_update, td_loss
+from .exploration import (
+    EpsilonSchedule,
+    GaussianNoise,
+    NoisyContinuousExploration,
+    OrnsteinUhlenbeckNoise,
+)
+from .replay import Batch
+
+ACTION_LOW = np.array([-1.0, 0.0, 0.0], np.float32)
+ACTION_HIGH = np.array([1.0, 1.0, 1.0], np.float32)
+
+
+class DDPGAgent(Agent):
+    discrete = False
+    twin = False
+
+    def __init__(
+        self,
+        cfg: TrainConfig,
+        obs_shape: tuple[int, ...],
+        device: str | torch.device = "cpu",
+        rng: np.random.Generator | None = None,
+    ):
+        super().__init__(cfg, obs_shape, device, rng or np.random.default_rng(cfg.seed))
+        net = cfg.network
+        critic = cfg.critic
+        self.ac = build_actor_critic(
+            obs_shape,
+            share_encoder=net.share_encoder,
+            batch_norm=net.batch_norm or critic.batch_norm,
+            twin=self.twin,
+            width=net.width,
+            features=net.features,
+            hidden=net.hidden,
+            state_hidden=net.state_hidden,
+        ).to(self.device)
+        self.target = deepcopy(self.ac)
+        self.target.requires_grad_(False)
+        self.target.eval()
+        opts = cfg.optimizers()
+        self.actor_optimizer = make_optimizer(self.ac.actor_parameters(), opts["actor"])
+        self.critic_optimizer = make_optimizer(self.ac.critic_parameters(), opts["critic"])
+        s = cfg.strategy
+        noise = (
+            OrnsteinUhlenbeckNoise(s.theta, s.mu, s.sigma, s.dt, rng=self.rng)
+            if s.method == "ornstein_uhlenbeck"
+            else GaussianNoise(s.sigma, rng=self.rng)
+        )
+        schedule = EpsilonSchedule(
+            s.epsilon,
+            s.epsilon_decay_method,
+            s.epsilon_decay,
+            s.epsilon_decay_start,
+            s.min_epsilon,
+            s.epsilon_decay_per_step,
+        )
+        self.explorer = NoisyContinuousExploration(noise, schedule, ACTION_LOW, ACTION_HIGH)
+
+    @torch.no_grad()
+    def policy(self, obs: np.ndarray) -> np.ndarray:
+        self.ac.actor.eval()
+        a = self.ac.actor(self._obs_tensor(obs))[0].cpu().numpy()
+        self.ac.actor.train()
+        return a
+
+    def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
+        a = self.policy(obs)
+        return self.explorer.select(a) if explore else a.astype(np.float32)
+
+    def episode_start(self) -> None:
+        self.explorer.reset()
+
+    # -- the update -----------------------------------------------------------------------
+    def _critic_features(self, net: nn.Module, obs: torch.Tensor):
+        return net.critic.encode(obs)
+
+    def _target_value(self, next_obs: torch.Tensor) -> torch.Tensor:
+        t = self.target
+        f = self._critic_features(t, next_obs)
+        actor_f = f if t.shares_encoder else t.actor.encode(next_obs)
+        next_a = t.actor.act_from_features(actor_f)
+        return t.critic.q_from_features(f, next_a).squeeze(1)
+
+    def _critic_loss(self, f, actions: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, float]:
+        q = self.ac.critic.q_from_features(f, actions).squeeze(1)
+        return td_loss(q, y, self.cfg.loss), q.mean().item()
+
+    def _actor_q(self, f, actions: torch.Tensor) -> torch.Tensor:
+        return self.ac.critic.q_from_features(f, actions)
+
+    def update(self, batch: Batch) -> dict[str, float]:
+        b = batch_tensors(batch, self.device)
+        with torch.no_grad():
+            y = b["rewards"] + b["discounts"] * self._target_value(b["next_obs"])
+        f = self._critic_features(self.ac, b["obs"])
+        critic_loss, q_mean = self._critic_loss(f, b["actions"].float(), y)
+        grad = clip_and_step(
+            critic_loss, self.critic_optimizer, self.ac.critic_parameters(), self.cfg.clip_grad_norm
+        )
+        metrics = {"critic_loss": critic_loss.item(), "q": q_mean, "grad_norm": grad}
+        self.updates += 1
+        if self._actor_due():
+            metrics["actor_loss"] = self._actor_step(b["obs"], f)
+            soft_update(self.target, self.ac, self.cfg.soft_target_update_rate or 1.0)
+        return metrics
+
+    def _actor_due(self) -> bool:
+        return True
+
+    def _actor_step(self, obs: torch.Tensor, critic_f) -> float:
+        ac = self.ac
+        # the actor loss never trains a shared encoder: it sees detached features
+        if ac.shares_encoder:
+            f_c = (
+                critic_f.detach()
+                if isinstance(critic_f, torch.Tensor)
+                else tuple(x.detach() for x in critic_f)
+            )
+            actor_f = f_c if isinstance(f_c, torch.Tensor) else f_c[0]
+        else:
+            actor_f = ac.actor.encode(obs)
+            f_c = (
+                critic_f.detach()
+                if isinstance(critic_f, torch.Tensor)
+                else tuple(x.detach() for x in critic_f)
+            )
+        a = ac.actor.act_from_features(actor_f)
+        loss = -self._actor_q(f_c, a).mean()
+        clip_and_step(loss, self.actor_optimizer, ac.actor_parameters(), self.cfg.clip_grad_norm)
+        return loss.item()
+
+    # -- bookkeeping ------------------------------------------------------------------------
+    @property
+    def exploration_value(self) -> float:
+        return self.explorer.epsilon
+
+    def observe_step(self, episode_ended: bool) -> None:
+        self.explorer.schedule.observe(episode_ended)
+
+    def modules(self) -> dict[str, nn.Module]:
+        return {"actor": self.ac.actor, "critic": self.ac.critic, "target": self.target}
+
+    def optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        return {"actor": self.actor_optimizer, "critic": self.critic_optimizer}
+
+    def exploration_state(self) -> dict[str, Any]:
+        return self.explorer.state_dict()
+
+    def load_exploration_state(self, state: Mapping[str, Any]) -> None:
+        self.explorer.load_state_dict(state)

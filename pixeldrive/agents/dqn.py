@@ -1,0 +1,130 @@
+"""DQN, Double DQN and Dueling Double DQN over a discrete action set (e.g. `Discretize1053`).
+
+The three differ in two lines: the dueling head (`network.dueling`) and, for the double
+variants, choosing the next action with the online network and scoring it with the target.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from copy import deepcopy
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from models import build_q_network
+
+from ..config import TrainConfig
+from .base import (
+    Agent,
+    batch_tensors,
+    clip_and_step,
+    hard_update,
+    make_optimizer,
+    soft_update,
+    td_loss,
+)
+from .exploration import EpsilonGreedy, EpsilonSchedule
+from .replay import Batch
+
+
+class DQNAgent(Agent):
+    discrete = True
+
+    def __init__(
+        self,
+        cfg: TrainConfig,
+        obs_shape: tuple[int, ...],
+        n_actions: int,
+        device: str | torch.device = "cpu",
+        rng: np.random.Generator | None = None,
+    ):
+        super().__init__(cfg, obs_shape, device, rng or np.random.default_rng(cfg.seed))
+        net = cfg.network
+        self.n_actions = n_actions
+        self.double = cfg.algorithm in ("ddqn", "d3qn")
+        self.online = build_q_network(
+            obs_shape,
+            n_actions,
+            dueling=net.dueling,
+            width=net.width,
+            features=net.features,
+            hidden=net.hidden if net.dueling else None,
+            state_hidden=net.state_hidden,
+        ).to(self.device)
+        self.target = deepcopy(self.online)
+        self.target.requires_grad_(False)
+        self.optimizer = make_optimizer(self.online.parameters(), cfg.optimizers()["q"])
+        s = cfg.strategy
+        self.explorer = EpsilonGreedy(
+            n_actions,
+            EpsilonSchedule(
+                s.epsilon,
+                s.epsilon_decay_method,
+                s.epsilon_decay,
+                s.epsilon_decay_start,
+                s.min_epsilon,
+                s.epsilon_decay_per_step,
+            ),
+            rng=self.rng,
+        )
+
+    @torch.no_grad()
+    def q_values(self, obs: np.ndarray) -> np.ndarray:
+        self.online.eval()
+        q = self.online(self._obs_tensor(obs))[0].cpu().numpy()
+        self.online.train()
+        return q
+
+    def act(self, obs: np.ndarray, explore: bool) -> int:
+        # decide first: a random action needs no forward pass
+        if explore and self.explorer.rng.random() < self.explorer.schedule.value:
+            return int(self.explorer.rng.integers(self.n_actions))
+        return int(np.argmax(self.q_values(obs)))
+
+    def update(self, batch: Batch) -> dict[str, float]:
+        b = batch_tensors(batch, self.device)
+        actions = b["actions"].long().view(-1, 1)
+        with torch.no_grad():
+            next_target = self.target(b["next_obs"])
+            if self.double:
+                best = self.online(b["next_obs"]).argmax(dim=1, keepdim=True)
+            else:
+                best = next_target.argmax(dim=1, keepdim=True)
+            next_q = next_target.gather(1, best).squeeze(1)
+            y = b["rewards"] + b["discounts"] * next_q
+        q = self.online(b["obs"]).gather(1, actions).squeeze(1)
+        loss = td_loss(q, y, self.cfg.loss)
+        grad = clip_and_step(
+            loss, self.optimizer, list(self.online.parameters()), self.cfg.clip_grad_norm
+        )
+        self.updates += 1
+        if self.cfg.soft_target_update_rate is not None:
+            soft_update(self.target, self.online, self.cfg.soft_target_update_rate)
+        elif self.updates % self.cfg.target_update_interval == 0:
+            hard_update(self.target, self.online)
+        return {"loss": loss.item(), "q": q.mean().item(), "grad_norm": grad}
+
+    def episode_start(self) -> None:
+        """Nothing to restart: epsilon-greedy keeps no per-episode state."""
+
+    @property
+    def exploration_value(self) -> float:
+        return self.explorer.schedule.value
+
+    def observe_step(self, episode_ended: bool) -> None:
+        self.explorer.schedule.observe(episode_ended)
+
+    def modules(self) -> dict[str, nn.Module]:
+        return {"online": self.online, "target": self.target}
+
+    def optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        return {"q": self.optimizer}
+
+    def exploration_state(self) -> dict[str, Any]:
+        return self.explorer.state_dict()
+
+    def load_exploration_state(self, state: Mapping[str, Any]) -> None:
+        self.explorer.load_state_dict(state)

@@ -1,0 +1,199 @@
+"""Checkpoints: safetensors weights and optimizer tensors plus a JSON sidecar; never pickle.
+
+A checkpoint is a folder, written under a temporary name and renamed into place when
+complete, so a crash (even `kill -9`) leaves either the previous checkpoint or the new one,
+never half of one. `latest` in the checkpoints folder names the newest complete checkpoint
+and is replaced atomically too.
+
+    checkpoints/step-000120000/
+        weights.safetensors   every network (targets included), shared tensors stored once
+        optim.safetensors     optimizer state tensors and the torch RNG state
+        meta.json             config, counters, exploration state, numpy RNG states, aliases
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
+from torch import nn
+
+FORMAT_VERSION = 1
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that cannot be loaded: names the path and what is wrong."""
+
+
+def _fsync_dir(path: Path) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write `text` to `path` through a temporary file and a rename."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    _fsync_dir(path.parent)
+
+
+def _flatten_modules(modules: dict[str, nn.Module]) -> tuple[dict[str, torch.Tensor],
+                                                            dict[str, str]]:
+    """All state-dict tensors by `module.key`; a tensor shared by two names is stored once."""
+    tensors: dict[str, torch.Tensor] = {}
+    aliases: dict[str, str] = {}
+    seen: dict[tuple[int, int, tuple[int, ...]], str] = {}
+    for name, module in modules.items():
+        for key, t in module.state_dict(keep_vars=False).items():
+            full = f"{name}.{key}"
+            ident = (t.untyped_storage().data_ptr(), t.storage_offset(), tuple(t.shape))
+            if ident in seen and t.numel() > 0:
+                aliases[full] = seen[ident]
+                continue
+            seen[ident] = full
+            tensors[full] = t.detach().cpu().contiguous()
+    return tensors, aliases
+
+
+def _flatten_optimizers(optimizers: dict[str, torch.optim.Optimizer]
+                        ) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+    tensors: dict[str, torch.Tensor] = {}
+    meta: dict[str, Any] = {}
+    for name, opt in optimizers.items():
+        sd = opt.state_dict()
+        scalars: dict[str, dict[str, Any]] = {}
+        for idx, state in sd["state"].items():
+            for key, value in state.items():
+                if isinstance(value, torch.Tensor):
+                    tensors[f"{name}.{idx}.{key}"] = value.detach().cpu().contiguous()
+                else:
+                    scalars.setdefault(str(idx), {})[key] = value
+        meta[name] = {"param_groups": sd["param_groups"], "scalars": scalars,
+                      "indices": [str(i) for i in sd["state"]]}
+    return tensors, meta
+
+
+def save_checkpoint(directory: Path, name: str, modules: dict[str, nn.Module],
+                    optimizers: dict[str, torch.optim.Optimizer], meta: dict[str, Any]) -> Path:
+    """Write checkpoint `name` under `directory` atomically and point `latest` at it."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    final = directory / name
+    tmp = directory / f".tmp-{name}-{os.getpid()}"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    weights, aliases = _flatten_modules(modules)
+    save_file(weights, str(tmp / "weights.safetensors"))
+    opt_tensors, opt_meta = _flatten_optimizers(optimizers)
+    opt_tensors["rng.torch"] = torch.get_rng_state()
+    save_file(opt_tensors, str(tmp / "optim.safetensors"))
+    full_meta = {"format_version": FORMAT_VERSION, "saved_at": time.time(), **meta,
+                 "aliases": aliases, "optimizers": opt_meta}
+    with open(tmp / "meta.json", "w") as f:
+        json.dump(full_meta, f, indent=1)
+    for child in tmp.iterdir():
+        with open(child, "rb") as f:
+            os.fsync(f.fileno())
+    if final.exists():
+        shutil.rmtree(final)
+    os.rename(tmp, final)
+    _fsync_dir(directory)
+    atomic_write_text(directory / "latest", name + "\n")
+    return final
+
+
+def resolve_checkpoint(path: str | os.PathLike) -> Path:
+    """A checkpoint folder from itself, a checkpoints folder (its `latest`), or a run folder."""
+    p = Path(path)
+    if (p / "meta.json").exists():
+        return p
+    for base in (p, p / "checkpoints"):
+        latest = base / "latest"
+        if latest.exists():
+            target = base / latest.read_text().strip()
+            if (target / "meta.json").exists():
+                return target
+            raise CheckpointError(f"{latest} names {target.name}, which is missing or incomplete")
+    if not p.exists():
+        raise CheckpointError(f"checkpoint {p} does not exist")
+    raise CheckpointError(f"{p} is not a checkpoint (no meta.json) nor a run folder with "
+                          "checkpoints/latest")
+
+
+def read_meta(ckpt: Path) -> dict[str, Any]:
+    try:
+        meta = json.loads((ckpt / "meta.json").read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise CheckpointError(f"{ckpt / 'meta.json'} is unreadable: {exc}") from None
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise CheckpointError(f"{ckpt} has format version {meta.get('format_version')}, "
+                              f"this pixeldrive reads version {FORMAT_VERSION}")
+    return meta
+
+
+def _load_tensors(path: Path) -> dict[str, torch.Tensor]:
+    try:
+        return load_file(str(path))
+    except (SafetensorError, OSError, ValueError) as exc:
+        raise CheckpointError(f"{path} is corrupt or truncated: {exc}") from None
+
+
+def load_modules(ckpt: Path, modules: dict[str, nn.Module], meta: dict[str, Any],
+                 only: tuple[str, ...] | None = None) -> None:
+    """Load weights into `modules` (all of them, or those named in `only`)."""
+    tensors = _load_tensors(ckpt / "weights.safetensors")
+    for alias, source in meta.get("aliases", {}).items():
+        if source in tensors:
+            tensors[alias] = tensors[source]
+    for name, module in modules.items():
+        if only is not None and name not in only:
+            continue
+        prefix = f"{name}."
+        sd = {k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}
+        if not sd:
+            raise CheckpointError(f"{ckpt} holds no weights for `{name}`")
+        try:
+            module.load_state_dict(sd, strict=True)
+        except RuntimeError as exc:
+            first = str(exc).strip().splitlines()
+            detail = "; ".join(line.strip() for line in first[1:4]) or first[0]
+            raise CheckpointError(
+                f"{ckpt}: the weights of `{name}` do not fit the network its config builds "
+                f"({detail})") from None
+
+
+def load_optimizers(ckpt: Path, optimizers: dict[str, torch.optim.Optimizer],
+                    meta: dict[str, Any]) -> None:
+    tensors = _load_tensors(ckpt / "optim.safetensors")
+    for name, opt in optimizers.items():
+        m = meta["optimizers"][name]
+        state: dict[int, dict[str, Any]] = {}
+        for idx in m["indices"]:
+            entry: dict[str, Any] = dict(m["scalars"].get(idx, {}))
+            prefix = f"{name}.{idx}."
+            for k, v in tensors.items():
+                if k.startswith(prefix):
+                    entry[k[len(prefix):]] = v
+            state[int(idx)] = entry
+        opt.load_state_dict({"state": state, "param_groups": m["param_groups"]})
+    if "rng.torch" in tensors:
+        torch.set_rng_state(tensors["rng.torch"])

@@ -1,0 +1,204 @@
+"""`pixeldrive train | eval | play | report`: learning from the sim and using what was learned."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from .common import console, track_arg
+
+
+def _overrides(args: argparse.Namespace) -> dict:
+    out: dict = {}
+    if args.steps is not None:
+        out["total_steps"] = args.steps
+    if args.seed is not None:
+        out["seed"] = args.seed
+    if args.device is not None:
+        out["device"] = args.device
+    if args.source is not None:
+        out["env.source"] = args.source
+    for item in args.set or []:
+        key, sep, raw = item.partition("=")
+        if not sep:
+            raise ValueError(f"--set expects FIELD=VALUE, got {item!r}")
+        import yaml
+
+        out[key.strip()] = yaml.safe_load(raw)
+    return out
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "train", help="train an agent (DQN/DDPG/TD3) from pixels; resumable",
+        description="Train an agent on the built-in sim (or any gymnasium env with image "
+        "observations). Each run gets a folder with its resolved config, per-episode metrics, "
+        "checkpoints and a report. Ctrl-C or SIGTERM stops cleanly with a final checkpoint; "
+        "--resume RUN continues where it stopped.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--source", help="sim, or gym:ENV_ID (e.g. gym:CarRacing-v3); "
+                   "default: the config's env.source (sim)")
+    p.add_argument("--config", default=None,
+                   help="a preset (dqn, ddqn, d3qn, ddpg, td3, ddpg-state) or a YAML file; "
+                   "default: d3qn")
+    p.add_argument("--steps", type=int, help="env-step budget (total_steps)")
+    p.add_argument("--seed", type=int, help="seed of the run")
+    p.add_argument("--device", help="torch device, e.g. cpu or cuda")
+    p.add_argument("--run-dir", help="run folder (default: runs/<time>-<algorithm>)")
+    p.add_argument("--resume", metavar="RUN", help="continue the run in this folder")
+    p.add_argument("--set", action="append", metavar="FIELD=VALUE",
+                   help="override any config field, e.g. --set replay_memory.memory_size=50000")
+    p.set_defaults(func=run_train)
+
+    e = sub.add_parser(
+        "eval", help="evaluate a saved agent without exploration",
+        description="Evaluate a checkpoint without exploration on held-out tracks.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    e.add_argument("--checkpoint", required=True,
+                   help="checkpoint folder, run folder, or `pretrained`")
+    e.add_argument("--episodes", type=int, default=None,
+                   help="episodes (default: one per track seed)")
+    e.add_argument("--track-seeds", default=None,
+                   help="e.g. 1000-1019 (default: the config's eval_track_seeds)")
+    e.add_argument("--device", default="cpu")
+    e.add_argument("--json", action="store_true", help="print one JSON object")
+    e.set_defaults(func=run_eval)
+
+    pl = sub.add_parser(
+        "play", help="watch a saved agent drive (the sim here; the screen comes with Screen-v0)",
+        description="Run a checkpoint greedily in the sim and print per-episode stats; "
+        "--video writes what it saw.", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    pl.add_argument("--source", default="sim", choices=("sim",))
+    pl.add_argument("--checkpoint", required=True)
+    pl.add_argument("--episodes", type=int, default=1)
+    pl.add_argument("--track-seed", type=track_arg, default=1000)
+    pl.add_argument("--video", metavar="PATH")
+    pl.add_argument("--device", default="cpu")
+    pl.set_defaults(func=run_play)
+
+    r = sub.add_parser("report", help="redraw a run's report (report.json, report.png)",
+                       description="Redraw report.json and report.png of a run folder.")
+    r.add_argument("run", help="run folder")
+    r.set_defaults(func=run_report)
+
+
+def _progress_printer():
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    bar = Progress(TextColumn("[bold]train[/bold]"), BarColumn(), TextColumn("{task.completed:>9,}"
+                   " / {task.total:,} steps"), TimeRemainingColumn(),
+                   TextColumn("{task.fields[status]}"), console=console, transient=False)
+    task = bar.add_task("train", total=1, status="")
+    state: dict = {"ep": None}
+
+    def show(row: dict) -> None:
+        if row["kind"] == "episode":
+            state["ep"] = row
+        ep = state["ep"]
+        ev = row.get("last_eval")
+        parts = []
+        if row["kind"] == "tick":
+            parts.append(f"{row['steps_per_s']:.0f} steps/s")
+        if ep:
+            parts.append(f"ep {ep['episode']} ret {ep['return']:.1f} mean100 {ep['mean100']:.1f}")
+        parts.append(f"explore {row['exploration']:.3f}")
+        if ev:
+            parts.append(f"eval progress {ev['mean_progress']:.2f} laps "
+                         f"{ev['lap_completion_rate']:.0%}")
+        bar.update(task, completed=row["steps"], total=row["total_steps"],
+                   status=" | ".join(parts))
+
+    return bar, show
+
+
+def run_train(args: argparse.Namespace) -> int:
+    from ..config import DEFAULT_PRESET, load_config
+    from ..train import Trainer, load_run_config
+
+    if args.resume:
+        run_dir = Path(args.resume)
+        cfg = load_run_config(run_dir)
+        if args.config or args.set:
+            raise ValueError("--resume continues a run with its own config; drop --config/--set")
+        over = {k: v for k, v in _overrides(args).items() if k in ("total_steps", "device")}
+        if over:
+            cfg = cfg.model_copy(update=over)
+    else:
+        cfg = load_config(args.config or DEFAULT_PRESET, _overrides(args))
+        run_dir = Path(args.run_dir or f"runs/{time.strftime('%Y%m%d-%H%M%S')}-{cfg.algorithm}")
+    bar, show = _progress_printer()
+    trainer = Trainer(cfg, run_dir, resume=bool(args.resume), progress=show)
+    console.print(f"run folder: [bold]{run_dir}[/bold]  ({cfg.algorithm}, {cfg.env.source}, "
+                  f"{cfg.total_steps:,} steps)")
+    with bar:
+        result = trainer.train()
+    ev = result["last_eval"] or {}
+    console.print(f"stopped ({result['stop_reason']}) after {result['steps']:,} steps, "
+                  f"{result['episodes']} episodes, {result['updates']:,} updates, "
+                  f"{result['wall_time'] / 60:.1f} min")
+    if ev:
+        console.print(f"last eval: progress {ev['mean_progress']:.2f} laps, lap completion "
+                      f"{ev['lap_completion_rate']:.0%}, return {ev['mean_return']:.1f}")
+    console.print(f"report: {run_dir / 'report.png'}  (resume: pixeldrive train --resume "
+                  f"{run_dir})")
+    return 0
+
+
+def run_eval(args: argparse.Namespace) -> int:
+    from ..config import parse_seed_list
+    from ..envs.factory import make_env
+    from ..evaluate import evaluate
+    from ..policy import greedy, load_agent
+
+    cfg, agent, ckpt = load_agent(args.checkpoint, args.device)
+    seeds = parse_seed_list(args.track_seeds or cfg.env.eval_track_seeds)
+    episodes = args.episodes or len(seeds)
+    env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True, track_seeds=seeds)
+    result = evaluate(env, greedy(agent), episodes, seeds if cfg.env.source == "sim" else None,
+                      difficulty=cfg.env.difficulty, action_repeat=cfg.env.action_repeat)
+    result["checkpoint"] = str(ckpt)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for k in ("episodes", "mean_return", "mean_progress", "lap_completion_rate",
+                  "mean_speed", "off_track_rate", "speed_vs_expert"):
+            console.print(f"{k:>20}: {result[k]:.3f}" if isinstance(result[k], float)
+                          else f"{k:>20}: {result[k]}")
+    return 0
+
+
+def run_play(args: argparse.Namespace) -> int:
+    from ..drive import VideoWriter, run_episodes
+    from ..envs.factory import make_env
+    from ..policy import load_agent
+
+    cfg, agent, ckpt = load_agent(args.checkpoint, args.device)
+    env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True,
+                   track_seeds=[args.track_seed] if isinstance(args.track_seed, int) else None,
+                   render_mode="rgb_array" if args.video else None)
+    writer = None
+    if args.video:
+        size = env.unwrapped.render_size
+        writer = VideoWriter(args.video, env.metadata.get("render_fps", 10), size)
+    try:
+        for st in run_episodes(env, lambda obs: agent.act(obs, explore=False),
+                               args.episodes, seed=0, video=writer):
+            lap = f"{st.lap_time:.1f} s" if st.lap_time is not None else "—"
+            console.print(f"episode {st.episode}: track {st.track_seed}  lap {lap}  progress "
+                          f"{st.laps_done:.2f} laps  mean speed {st.mean_speed * 3.6:.0f} km/h  "
+                          f"end: {st.termination}")
+    finally:
+        if writer:
+            writer.close()
+    return 0
+
+
+def run_report(args: argparse.Namespace) -> int:
+    from ..report import write_report
+
+    summary = write_report(args.run)
+    console.print(f"{summary['episodes']} episodes, {summary['steps']:,} steps; wrote "
+                  f"{Path(args.run) / 'report.png'}")
+    return 0

@@ -1,0 +1,316 @@
+"""Declarative training configs: YAML in `configs/`, validated into typed objects.
+
+The fields follow the training language of the declarative RL work the project grew from
+(algorithm, critic, num_episodes, discount_factor, num_max_steps, training_interval,
+start_training_at, evaluation_samples, soft_target_update_rate, snapshot_interval,
+replay_memory, strategy, actor/critic optimizers, target_score), plus the env and network
+choices. Everything is checked before anything runs; an error names the file, the field and
+the reason.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+DISCRETE_ALGORITHMS = ("dqn", "ddqn", "d3qn")
+CONTINUOUS_ALGORITHMS = ("ddpg", "td3")
+PRESETS = ("dqn", "ddqn", "d3qn", "ddpg", "td3", "ddpg-state")
+DEFAULT_PRESET = "d3qn"
+MIN_PIXEL_SIZE = 56  # the Mnih encoder's receptive field
+
+
+class ConfigError(ValueError):
+    """A config that cannot run: names the source, the field and the reason."""
+
+    def __init__(self, source: str, field: str, reason: str) -> None:
+        self.source, self.field, self.reason = source, field, reason
+        super().__init__(f"{source}: field `{field}`: {reason}")
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+def parse_seed_list(value: int | str | list[int]) -> list[int | str]:
+    """`7`, `"0-49"`, `"1,5,9"`, `"0-9,20-29"`, `"oval"` or a list of ints → track seeds.
+
+    Named tracks (circle, oval, classic) may stand among the seeds.
+    """
+    from .sim.track import NAMED_TRACKS
+
+    if isinstance(value, bool):
+        raise ValueError("track seeds must be integers, not a boolean")
+    if isinstance(value, int):
+        return [value]
+    if isinstance(value, list):
+        if not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+            raise ValueError("a list of track seeds must hold integers only")
+        return list(value)
+    out: list[int | str] = []
+    for part in str(value).split(","):
+        part = part.strip()
+        if not part:
+            continue
+        if part in NAMED_TRACKS:
+            out.append(part)
+        elif "-" in part[1:]:
+            lo, hi = part.split("-", 1) if not part.startswith("-") else part.rsplit("-", 1)
+            a, b = int(lo), int(hi)
+            if b < a:
+                raise ValueError(f"range {part!r} runs backwards")
+            out.extend(range(a, b + 1))
+        else:
+            out.append(int(part))
+    if not out:
+        raise ValueError(f"no track seeds in {value!r}")
+    return out
+
+
+class DiscreteConfig(_Strict):
+    steer: int = Field(13, ge=2, le=64)
+    accel: int = Field(9, ge=1, le=32)
+    brake: int = Field(9, ge=1, le=32)
+
+    @property
+    def n_actions(self) -> int:
+        return self.steer * self.accel * self.brake
+
+
+class EnvConfig(_Strict):
+    source: str = "sim"  # sim | gym:ENV_ID
+    track_seeds: int | str | list[int] = "0-49"
+    eval_track_seeds: int | str | list[int] = "1000-1019"
+    difficulty: Literal["easy", "normal", "hard"] = "normal"
+    camera: Literal["chase", "driver", "topdown"] = "chase"
+    obs_type: Literal["pixels", "state"] = "pixels"
+    size: int = Field(128, ge=16, le=512)
+    stack: int = Field(4, ge=1, le=16)
+    action_repeat: int = Field(5, ge=1, le=50)
+    reward: Literal["torcs", "progress"] = "torcs"
+    start: Literal["grid", "random"] = "random"
+    offroad_grace: int = Field(0, ge=0)
+    stuck_steps: int = Field(50, ge=1)
+    discrete: DiscreteConfig = Field(default_factory=DiscreteConfig)
+
+    @field_validator("track_seeds", "eval_track_seeds")
+    @classmethod
+    def _seeds(cls, v: Any) -> Any:
+        parse_seed_list(v)
+        return v
+
+    @field_validator("source")
+    @classmethod
+    def _source(cls, v: str) -> str:
+        if v != "sim" and not (v.startswith("gym:") and len(v) > 4):
+            raise ValueError("must be 'sim' or 'gym:ENV_ID' (e.g. gym:CarRacing-v3)")
+        return v
+
+
+class NetworkConfig(_Strict):
+    width: float = Field(1.0, gt=0.0, le=4.0)  # multiplier on the encoder's channel counts
+    features: int = Field(512, ge=8, le=4096)
+    hidden: int | None = Field(600, ge=8, le=4096)  # head hidden layer (actor/critic/dueling)
+    dueling: bool = False
+    batch_norm: bool = False
+    share_encoder: bool = True  # actor and critic share one encoder (trained by the critic)
+    state_hidden: tuple[int, int] = (300, 600)
+
+
+class ReplayConfig(_Strict):
+    mode: Literal["buffer", "online", "combined"] = "buffer"
+    memory_size: int = Field(100_000, ge=1)
+    sample_size: int = Field(32, ge=1, le=4096)
+    n_step: int = Field(1, ge=1, le=20)
+
+
+class StrategyConfig(_Strict):
+    method: Literal["epsilon_greedy", "ornstein_uhlenbeck", "gaussian"] = "epsilon_greedy"
+    epsilon: float = Field(1.0, ge=0.0, le=10.0)
+    epsilon_decay_method: Literal["linear", "exponential", "none"] = "linear"
+    epsilon_decay: float = Field(1e-5, ge=0.0)
+    epsilon_decay_start: int = Field(0, ge=0)
+    epsilon_decay_per_step: bool = True
+    min_epsilon: float = Field(0.05, ge=0.0, le=10.0)
+    theta: float | tuple[float, float, float] = (0.6, 1.0, 1.0)
+    mu: float | tuple[float, float, float] = (0.0, 0.5, -0.1)
+    sigma: float | tuple[float, float, float] = (0.3, 0.2, 0.05)
+    dt: float = Field(1.0, gt=0.0)
+
+    @model_validator(mode="after")
+    def _exp_decay(self) -> StrategyConfig:
+        if self.epsilon_decay_method == "exponential" and not 0 < self.epsilon_decay <= 1:
+            raise ValueError("epsilon_decay: an exponential decay is a factor in (0, 1]")
+        if self.min_epsilon > self.epsilon:
+            raise ValueError("min_epsilon is larger than epsilon")
+        return self
+
+
+class OptimizerConfig(_Strict):
+    optimizer: Literal["adam", "adamw", "rmsprop", "sgd"] = "adam"
+    learning_rate: float = Field(1e-4, gt=0.0, le=1.0)
+    weight_decay: float = Field(0.0, ge=0.0)
+
+
+class TD3Config(_Strict):
+    policy_noise: float = Field(0.2, ge=0.0)
+    noise_clip: float = Field(0.5, ge=0.0)
+    policy_delay: int = Field(2, ge=1)
+
+
+class TrainConfig(_Strict):
+    algorithm: Literal["dqn", "ddqn", "d3qn", "ddpg", "td3"]
+    env: EnvConfig = Field(default_factory=EnvConfig)
+    network: NetworkConfig = Field(default_factory=NetworkConfig)
+    critic: NetworkConfig | None = None  # required by ddpg/td3: the critic's network
+    num_episodes: int = Field(100_000, ge=1)
+    num_max_steps: int = Field(3000, ge=1)  # steps per episode before truncation
+    total_steps: int = Field(300_000, ge=1)  # env-step budget of the whole run
+    discount_factor: float = Field(0.99, ge=0.0, le=1.0)
+    training_interval: int = Field(4, ge=1)  # env steps per gradient update
+    start_training_at: int = Field(5_000, ge=0)  # env steps before the first update
+    evaluation_samples: int = Field(5, ge=0)  # episodes per evaluation
+    eval_interval: int = Field(25_000, ge=0)  # env steps between evaluations (0: only at end)
+    soft_target_update_rate: float | None = Field(None, gt=0.0, le=1.0)  # tau
+    target_update_interval: int | None = Field(None, ge=1)  # hard copy every N updates
+    snapshot_interval: int = Field(50, ge=1)  # episodes between checkpoints
+    replay_memory: ReplayConfig = Field(default_factory=ReplayConfig)
+    strategy: StrategyConfig = Field(default_factory=StrategyConfig)
+    optimizer: OptimizerConfig | None = None  # DQN family
+    actor_optimizer: OptimizerConfig | None = None  # DDPG/TD3
+    critic_optimizer: OptimizerConfig | None = None  # DDPG/TD3
+    loss: Literal["huber", "mse"] = "huber"
+    clip_grad_norm: float | None = Field(10.0, gt=0.0)
+    target_score: float | None = None  # stop when the 100-episode mean return reaches it
+    td3: TD3Config = Field(default_factory=TD3Config)
+    seed: int = 0
+    device: str = "cpu"
+    tensorboard: bool = False
+
+    @property
+    def discrete(self) -> bool:
+        return self.algorithm in DISCRETE_ALGORITHMS
+
+    @model_validator(mode="after")
+    def _consistent(self) -> TrainConfig:
+        def fail(field: str, why: str) -> None:
+            raise ValueError(f"{field}: {why}")
+
+        if self.discrete:
+            if self.critic is not None:
+                fail("critic", f"{self.algorithm} has no critic network; remove the section")
+            if self.strategy.method != "epsilon_greedy":
+                fail("strategy.method", f"{self.strategy.method} noise is for continuous "
+                     f"actions; {self.algorithm} needs epsilon_greedy")
+            if self.actor_optimizer or self.critic_optimizer:
+                fail("actor_optimizer", f"{self.algorithm} takes `optimizer`, not actor/critic ones")
+            if self.algorithm == "d3qn" and not self.network.dueling:
+                fail("network.dueling", "d3qn is the dueling double DQN: dueling must be true")
+            if self.target_update_interval is None and self.soft_target_update_rate is None:
+                fail("target_update_interval", "set it or soft_target_update_rate")
+        else:
+            if self.critic is None:
+                fail("critic", f"{self.algorithm} needs a critic network section")
+            if self.strategy.method == "epsilon_greedy":
+                fail("strategy.method", f"epsilon_greedy picks discrete actions; {self.algorithm} "
+                     "needs ornstein_uhlenbeck or gaussian")
+            if self.optimizer is not None:
+                fail("optimizer", f"{self.algorithm} takes actor_optimizer and critic_optimizer")
+            if self.network.dueling:
+                fail("network.dueling", "dueling heads are for the DQN family")
+            if self.soft_target_update_rate is None and self.target_update_interval is None:
+                fail("soft_target_update_rate", "set it (e.g. 0.005) or target_update_interval")
+        if self.env.obs_type == "pixels" and self.env.size < MIN_PIXEL_SIZE:
+            fail("env.size", f"{self.env.size}px frames are smaller than the CNN's receptive "
+                 f"field; use at least {MIN_PIXEL_SIZE}")
+        if self.env.obs_type == "state" and self.env.source != "sim":
+            fail("env.obs_type", "the state observation exists only for the built-in sim")
+        rm = self.replay_memory
+        if rm.mode != "online" and rm.sample_size > rm.memory_size:
+            fail("replay_memory.sample_size", f"{rm.sample_size} is more than memory_size "
+                 f"{rm.memory_size}")
+        return self
+
+    def optimizers(self) -> dict[str, OptimizerConfig]:
+        if self.discrete:
+            return {"q": self.optimizer or OptimizerConfig()}
+        return {"actor": self.actor_optimizer or OptimizerConfig(),
+                "critic": self.critic_optimizer or OptimizerConfig(learning_rate=1e-3)}
+
+
+def _format_loc(loc: tuple) -> str:
+    return ".".join(str(p) for p in loc if not str(p).startswith("function-")) or "(top level)"
+
+
+def validate_config(data: Any, source: str = "<config>") -> TrainConfig:
+    """Validate a mapping into a `TrainConfig`, raising `ConfigError` on the first problem."""
+    if not isinstance(data, dict):
+        raise ConfigError(source, "(top level)", f"expected a mapping of fields, got "
+                          f"{type(data).__name__}")
+    try:
+        return TrainConfig.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = _format_loc(tuple(err.get("loc", ())))
+        msg = str(err.get("msg", "invalid"))
+        if msg.startswith("Value error, "):
+            msg = msg[len("Value error, "):]
+            # model-level checks name their own field before a colon
+            if loc == "(top level)" and ": " in msg:
+                loc, msg = msg.split(": ", 1)
+        if err.get("type") == "extra_forbidden":
+            msg = "unknown field (a typo? see configs/ for the fields a config can have)"
+        raise ConfigError(source, loc, msg) from None
+
+
+def preset_path(name: str) -> Path:
+    """The file of a shipped preset, from the checkout or an installed copy."""
+    path = resources.files("configs").joinpath(f"{name}.yaml")
+    return Path(str(path))
+
+
+def set_dotted(data: dict, dotted: str, value: Any) -> None:
+    """`set_dotted(d, "replay_memory.memory_size", 5000)`: create sections as needed."""
+    keys = dotted.split(".")
+    cur = data
+    for k in keys[:-1]:
+        nxt = cur.get(k)
+        if not isinstance(nxt, dict):
+            nxt = {}
+            cur[k] = nxt
+        cur = nxt
+    cur[keys[-1]] = value
+
+
+def load_config(name_or_path: str | Path, overrides: dict[str, Any] | None = None
+                ) -> TrainConfig:
+    """Load a preset by name (`dqn`, `td3`, …) or a YAML file, apply dotted overrides, validate."""
+    text_path = Path(name_or_path)
+    if text_path.suffix in (".yaml", ".yml") or text_path.exists():
+        path = text_path
+        if not path.exists():
+            raise ConfigError(str(path), "(file)", "no such file")
+    else:
+        path = preset_path(str(name_or_path))
+        if not path.exists():
+            raise ConfigError(str(name_or_path), "(name)",
+                              f"not a file and not a preset; presets: {', '.join(PRESETS)}")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(str(path), "(syntax)", f"not valid YAML: {exc}") from None
+    if data is None:
+        data = {}
+    for key, value in (overrides or {}).items():
+        if isinstance(data, dict):
+            set_dotted(data, key, value)
+    return validate_config(data, str(path))
+
+
+def dump_config(cfg: TrainConfig) -> str:
+    """The resolved config as YAML (every field, defaults included)."""
+    return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)

@@ -1,0 +1,60 @@
+"""Evaluation without exploration on held-out tracks: return, progress, laps, speed."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import lru_cache
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from .sim import expert_lap, get_track
+
+
+@lru_cache(maxsize=256)
+def expert_mean_speed(track_seed: int | str, difficulty: str, action_repeat: int) -> float:
+    """The expert's mean speed over one lap of a track (m/s): the reference for speed_vs_expert."""
+    return float(expert_lap(get_track(track_seed, difficulty), substeps=action_repeat)
+                 ["mean_speed"])
+
+
+def evaluate(env: gym.Env, act: Callable[[np.ndarray], Any], episodes: int,
+             track_seeds: list[int] | None = None, seed: int = 0,
+             difficulty: str = "normal", action_repeat: int = 5) -> dict[str, Any]:
+    """Run `episodes` greedy episodes; episode i drives track_seeds[i % len] when given.
+
+    A lap counts as completed only if the car never left the road on the way.
+    """
+    rows = []
+    for i in range(episodes):
+        options = {"track_seed": track_seeds[i % len(track_seeds)]} if track_seeds else None
+        obs, info = env.reset(seed=seed + i, options=options)
+        total, speeds, ever_off, done = 0.0, [], False, False
+        while not done:
+            obs, r, term, trunc, info = env.step(act(obs))
+            total += float(r)
+            speeds.append(float(info.get("speed", 0.0)))
+            ever_off |= bool(info.get("off_track", False))
+            done = term or trunc
+        row = {"track_seed": info.get("track_seed"), "return": total,
+               "progress": float(info.get("laps_done", 0.0)),
+               "lap_completed": bool(info.get("lap", 0) >= 1 and not ever_off),
+               "mean_speed": float(np.mean(speeds)) if speeds else 0.0,
+               "off_track": ever_off, "steps": int(info.get("steps", len(speeds))),
+               "termination": info.get("termination")}
+        if row["track_seed"] is not None and "speed" in info:
+            ref = expert_mean_speed(row["track_seed"], difficulty, action_repeat)
+            row["speed_vs_expert"] = row["mean_speed"] / ref if ref > 0 else 0.0
+        rows.append(row)
+
+    def mean(key: str) -> float:
+        vals = [r[key] for r in rows if key in r]
+        return float(np.mean(vals)) if vals else float("nan")
+
+    return {
+        "episodes": episodes, "mean_return": mean("return"), "mean_progress": mean("progress"),
+        "lap_completion_rate": mean("lap_completed"), "mean_speed": mean("mean_speed"),
+        "off_track_rate": mean("off_track"), "speed_vs_expert": mean("speed_vs_expert"),
+        "per_episode": rows,
+    }

@@ -1,0 +1,45 @@
+"""Load a saved agent for evaluation or play: config, networks, greedy action function."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .agents import Agent, make_agent
+from .checkpoint import CheckpointError, load_modules, read_meta, resolve_checkpoint
+from .config import ConfigError, TrainConfig, validate_config
+
+PRETRAINED_DIR = Path(__file__).resolve().parent.parent / "models" / "pretrained"
+
+
+def resolve(name_or_path: str) -> Path:
+    """`pretrained` (or `pretrained/NAME`) names the shipped agent; anything else is a path."""
+    if name_or_path == "pretrained" or name_or_path.startswith("pretrained/"):
+        import models
+
+        base = Path(models.__file__).resolve().parent / "pretrained"
+        sub = name_or_path.partition("/")[2]
+        return resolve_checkpoint(base / sub if sub else base)
+    return resolve_checkpoint(name_or_path)
+
+
+def load_agent(name_or_path: str, device: str = "cpu") -> tuple[TrainConfig, Agent, Path]:
+    """The agent of a checkpoint with its weights, in evaluation mode."""
+    ckpt = resolve(name_or_path)
+    meta = read_meta(ckpt)
+    try:
+        cfg = validate_config(meta["config"], f"{ckpt}/meta.json")
+    except ConfigError as exc:
+        raise CheckpointError(f"{ckpt}: its config no longer validates: {exc}") from None
+    cfg = cfg.model_copy(update={"device": device})
+    agent = make_agent(cfg, tuple(meta["obs_shape"]), meta.get("n_actions"), device,
+                       np.random.default_rng(0))
+    load_modules(ckpt, agent.modules(), meta)
+    agent.train_mode(False)
+    return cfg, agent, ckpt
+
+
+def greedy(agent: Agent) -> Any:
+    return lambda obs: agent.act(obs, explore=False)

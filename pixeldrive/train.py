@@ -1,0 +1,295 @@
+"""The training loop shared by every algorithm, and the run folder it leaves behind.
+
+    runs/<name>/
+        config.yaml           the resolved config (every field)
+        episodes.jsonl        one line per episode
+        evals.jsonl           one line per evaluation on the held-out tracks
+        checkpoints/          step-XXXXXXXXX folders and `latest` (see pixeldrive.checkpoint)
+        report.json, report.png
+
+Stopping: the step or episode budget, the target score (mean return of the last 100
+episodes), Ctrl-C or SIGTERM (the first one finishes the step, writes a checkpoint and the
+report, then exits; a second Ctrl-C aborts at once). `resume` continues from the latest
+checkpoint: counters, weights, optimizer states, exploration schedule and noise, RNG states.
+The replay memory is not saved; after a resume it refills for `start_training_at` steps
+before updates start again, with the restored policy and exploration acting.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+
+from .agents import Agent, make_agent
+from .agents.replay import ReplayMemory
+from .checkpoint import (
+    atomic_write_text,
+    load_modules,
+    load_optimizers,
+    read_meta,
+    resolve_checkpoint,
+    save_checkpoint,
+)
+from .config import TrainConfig, dump_config, parse_seed_list, validate_config
+from .envs.factory import make_env
+from .evaluate import evaluate
+
+
+@dataclass
+class Counters:
+    steps: int = 0
+    episodes: int = 0
+    updates: int = 0
+    wall_time: float = 0.0  # seconds of training, summed over resumed sessions
+    best_mean100: float = float("-inf")
+    returns: list[float] = field(default_factory=list)  # the last 100 episode returns
+    stop_reason: str | None = None
+
+
+class StopFlag:
+    """Turns the first SIGINT/SIGTERM into a request to stop cleanly; a second SIGINT aborts."""
+
+    def __init__(self) -> None:
+        self.requested: str | None = None
+        self._previous: dict[int, Any] = {}
+
+    def __enter__(self) -> StopFlag:
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.requested and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self.requested = signal.Signals(signum).name
+
+    def __exit__(self, *exc: Any) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+
+def load_run_config(run_dir: Path) -> TrainConfig:
+    path = run_dir / "config.yaml"
+    if not path.exists():
+        raise FileNotFoundError(f"{run_dir} is not a run folder (no config.yaml)")
+    return validate_config(yaml.safe_load(path.read_text()), str(path))
+
+
+def build_agent(cfg: TrainConfig, env, device: str) -> Agent:
+    n_actions = int(env.action_space.n) if cfg.discrete else None
+    return make_agent(cfg, env.observation_space.shape, n_actions, device,
+                      np.random.default_rng([cfg.seed, 1]))
+
+
+def _truncate_jsonl(path: Path, keep: Callable[[dict], bool]) -> None:
+    """Drop a torn last line (after kill -9) and lines past the checkpoint being resumed."""
+    if not path.exists():
+        return
+    rows = []
+    for line in path.read_text().splitlines():
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            break
+        if keep(row):
+            rows.append(line)
+    atomic_write_text(path, "".join(r + "\n" for r in rows))
+
+
+class Trainer:
+    """Runs one training run in `run_dir`; see the module docstring for the layout."""
+
+    def __init__(self, cfg: TrainConfig, run_dir: Path, resume: bool = False,
+                 progress: Callable[[dict[str, Any]], None] | None = None) -> None:
+        self.cfg, self.run_dir = cfg, Path(run_dir)
+        self.progress = progress
+        torch.manual_seed(cfg.seed)
+        self.device = cfg.device
+        self.env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps)
+        self.agent = build_agent(cfg, self.env, self.device)
+        rm = cfg.replay_memory
+        space = self.env.action_space
+        self.replay = ReplayMemory(
+            rm.memory_size, self.env.observation_space.shape,
+            action_shape=() if cfg.discrete else space.shape,
+            action_dtype=np.int64 if cfg.discrete else np.float32, mode=rm.mode,
+            seed=cfg.seed, n_step=rm.n_step, gamma=cfg.discount_factor)
+        self.counters = Counters()
+        self.last_eval: dict[str, Any] | None = None
+        self.start_training_at = cfg.start_training_at
+        self.losses: deque[float] = deque(maxlen=100)
+        self.ckpt_dir = self.run_dir / "checkpoints"
+        if resume:
+            self._restore()
+        else:
+            if (self.run_dir / "config.yaml").exists():
+                raise FileExistsError(f"{self.run_dir} already holds a run; use --resume to "
+                                      "continue it or choose another --run-dir")
+            self.run_dir.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(self.run_dir / "config.yaml", dump_config(cfg))
+        self.eval_seeds = parse_seed_list(cfg.env.eval_track_seeds)
+
+    # -- checkpoints ------------------------------------------------------------------------
+    def save(self) -> Path:
+        c = self.counters
+        meta = {
+            "config": self.cfg.model_dump(mode="json"),
+            "obs_shape": list(self.env.observation_space.shape),
+            "n_actions": int(self.env.action_space.n) if self.cfg.discrete else None,
+            "counters": {"steps": c.steps, "episodes": c.episodes, "updates": c.updates,
+                         "wall_time": c.wall_time, "best_mean100": c.best_mean100,
+                         "returns": c.returns[-100:]},
+            "agent_updates": self.agent.updates,
+            "exploration": self.agent.exploration_state(),
+            "rng": {"replay": self.replay._rng.bit_generator.state},
+            "last_eval": self.last_eval,
+        }
+        return save_checkpoint(self.ckpt_dir, f"step-{c.steps:09d}", self.agent.modules(),
+                               self.agent.optimizers(), meta)
+
+    def _restore(self) -> None:
+        ckpt = resolve_checkpoint(self.run_dir)
+        meta = read_meta(ckpt)
+        load_modules(ckpt, self.agent.modules(), meta)
+        load_optimizers(ckpt, self.agent.optimizers(), meta)
+        self.agent.load_exploration_state(meta["exploration"])
+        self.agent.updates = int(meta["agent_updates"])
+        self.replay._rng.bit_generator.state = meta["rng"]["replay"]
+        c = meta["counters"]
+        self.counters = Counters(steps=c["steps"], episodes=c["episodes"],
+                                 updates=c["updates"], wall_time=c["wall_time"],
+                                 best_mean100=c["best_mean100"], returns=list(c["returns"]))
+        self.last_eval = meta.get("last_eval")
+        self.start_training_at = self.counters.steps + self.cfg.start_training_at
+        episodes, steps = self.counters.episodes, self.counters.steps
+        _truncate_jsonl(self.run_dir / "episodes.jsonl", lambda r: r["episode"] < episodes)
+        _truncate_jsonl(self.run_dir / "evals.jsonl", lambda r: r["steps"] <= steps)
+
+    # -- logging ----------------------------------------------------------------------------
+    def _log(self, name: str, row: dict[str, Any]) -> None:
+        with open(self.run_dir / name, "a") as f:
+            f.write(json.dumps(row) + "\n")
+
+    def run_eval(self) -> dict[str, Any]:
+        cfg = self.cfg
+        env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True)
+        self.agent.train_mode(False)
+        try:
+            result = evaluate(env, lambda o: self.agent.act(o, explore=False),
+                              cfg.evaluation_samples,
+                              self.eval_seeds if cfg.env.source == "sim" else None,
+                              seed=10_000, difficulty=cfg.env.difficulty,
+                              action_repeat=cfg.env.action_repeat)
+        finally:
+            self.agent.train_mode(True)
+            env.close()
+        summary = {k: v for k, v in result.items() if k != "per_episode"}
+        self.last_eval = {"steps": self.counters.steps, **summary}
+        self._log("evals.jsonl", {**self.last_eval, "per_episode": result["per_episode"]})
+        return self.last_eval
+
+    # -- the loop ---------------------------------------------------------------------------
+    def _done(self) -> str | None:
+        c, cfg = self.counters, self.cfg
+        if c.steps >= cfg.total_steps:
+            return "total_steps"
+        if c.episodes >= cfg.num_episodes:
+            return "num_episodes"
+        if (cfg.target_score is not None and len(c.returns) >= 100
+                and float(np.mean(c.returns[-100:])) >= cfg.target_score):
+            return "target_score"
+        return None
+
+    def train(self) -> dict[str, Any]:
+        cfg, c, agent, replay = self.cfg, self.counters, self.agent, self.replay
+        rm = cfg.replay_memory
+        next_eval = (c.steps // cfg.eval_interval + 1) * cfg.eval_interval \
+            if cfg.eval_interval else None
+        session_start = time.perf_counter()
+        wall_at_start, steps_at_start = c.wall_time, c.steps
+        with StopFlag() as stop:
+            try:
+                while self._done() is None and not stop.requested:
+                    obs, info = self.env.reset(seed=cfg.seed * 1_000_003 + c.episodes)
+                    agent.episode_start()
+                    ep_return, ep_steps, ep_start = 0.0, 0, c.steps
+                    done = False
+                    while not done:
+                        action = agent.act(obs, explore=True)
+                        next_obs, reward, term, trunc, info = self.env.step(action)
+                        ep_steps += 1
+                        trunc = trunc or ep_steps >= cfg.num_max_steps
+                        replay.add(obs, action, reward, next_obs, term, trunc)
+                        obs, done = next_obs, term or trunc
+                        ep_return += float(reward)
+                        c.steps += 1
+                        agent.observe_step(done)
+                        if (c.steps >= self.start_training_at
+                                and c.steps % cfg.training_interval == 0
+                                and len(replay) >= (1 if rm.mode == "online" else rm.sample_size)):
+                            m = agent.update(replay.sample(rm.sample_size))
+                            c.updates += 1
+                            self.losses.append(m.get("loss", m.get("critic_loss", 0.0)))
+                        if next_eval is not None and c.steps >= next_eval:
+                            self.run_eval()
+                            next_eval += cfg.eval_interval
+                        if self.progress and c.steps % 250 == 0:
+                            self._tick(session_start, c.steps - steps_at_start)
+                        if stop.requested or c.steps >= cfg.total_steps:
+                            break
+                    c.wall_time = wall_at_start + time.perf_counter() - session_start
+                    if done:  # an episode cut short by a stop request is not counted
+                        self._end_episode(ep_return, ep_steps, c.steps - ep_start, info)
+                        if c.episodes % cfg.snapshot_interval == 0:
+                            self.save()
+            finally:
+                c.wall_time = wall_at_start + time.perf_counter() - session_start
+                c.stop_reason = stop.requested or self._done() or "interrupted"
+                if cfg.eval_interval == 0 or self.last_eval is None or \
+                        self.last_eval["steps"] != c.steps:
+                    if not stop.requested and cfg.evaluation_samples:
+                        self.run_eval()
+                self.save()
+                from .report import write_report
+                write_report(self.run_dir)
+        return {"stop_reason": c.stop_reason, "steps": c.steps, "episodes": c.episodes,
+                "updates": c.updates, "wall_time": c.wall_time, "last_eval": self.last_eval}
+
+    def _end_episode(self, ep_return: float, ep_steps: int, steps: int, info: dict) -> None:
+        c = self.counters
+        c.returns = (c.returns + [ep_return])[-100:]
+        mean100 = float(np.mean(c.returns))
+        c.best_mean100 = max(c.best_mean100, mean100)
+        row = {"episode": c.episodes, "steps": c.steps, "episode_steps": ep_steps,
+               "return": ep_return, "mean100": mean100,
+               "exploration": self.agent.exploration_value,
+               "progress": info.get("laps_done"), "track_seed": info.get("track_seed"),
+               "termination": info.get("termination"), "updates": c.updates,
+               "loss": float(np.mean(self.losses)) if self.losses else None,
+               "wall_time": c.wall_time}
+        c.episodes += 1
+        self._log("episodes.jsonl", row)
+        if self.progress:
+            self.progress({"kind": "episode", **row, "last_eval": self.last_eval,
+                           "total_steps": self.cfg.total_steps})
+
+    def _tick(self, session_start: float, session_steps: int) -> None:
+        c = self.counters
+        rate = session_steps / max(time.perf_counter() - session_start, 1e-9)
+        self.progress({"kind": "tick", "steps": c.steps, "total_steps": self.cfg.total_steps,
+                       "steps_per_s": rate, "episodes": c.episodes, "updates": c.updates,
+                       "exploration": self.agent.exploration_value,
+                       "mean100": float(np.mean(c.returns)) if c.returns else None,
+                       "last_eval": self.last_eval})
