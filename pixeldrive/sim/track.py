@@ -307,7 +307,7 @@ def generate_track(seed: int, difficulty: str = "normal") -> Track:
 
 @lru_cache(maxsize=8)
 def named_track(name: str) -> Track:
-    """Fixed tracks: `circle` (R = 100 m), `oval` (two 300 m straights, R = 60 m), `classic`."""
+    """Fixed tracks: `circle` (R = 100 m), `oval` (two 180 m straights, R = 60 m), `classic`."""
     if name == "circle":
         phi = np.linspace(0, 2 * np.pi, int(2 * np.pi * 100), endpoint=False) - np.pi / 2
         return Track(np.stack([100 * np.cos(phi), 100 * np.sin(phi)], axis=1), name=name)
