@@ -10,10 +10,12 @@ import argparse
 import importlib
 import sys
 
+from rich.markup import escape
+
 from .. import __version__
 from .common import console
 
-COMMANDS = ["sim", "train"]
+COMMANDS = ["sim", "train", "data"]
 
 EPILOG = """\
 first steps:
@@ -50,8 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         console.print("[yellow]interrupted[/yellow]")
         return 130
-    except (ValueError, FileNotFoundError, RuntimeError) as exc:
-        console.print(f"[red]error:[/red] {exc}")
+    except (ValueError, OSError, RuntimeError, ImportError) as exc:
+        console.print("[red]error:[/red]", escape(str(exc)))
         return 2
 
 
