@@ -1,0 +1,159 @@
+"""`record`: drive any frame-stacking gymnasium env with any controller into a dataset.
+
+The source is any env whose observations are gray frame stacks (stack, H, W) uint8 under the
+Race-v0 convention (the reset frame repeated, one new frame per step); the controller is any
+callable ``controller(obs) -> action``, the project's action-function convention (the
+scripted drivers of `pixeldrive.drive.make_controller`, a trained agent's greedy policy), so
+the sim with a scripted driver, the screen with a keyboard or an agent all plug in the same
+way.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from .format import spec_dict
+from .writer import DatasetWriter, EpisodeSummary
+
+Controller = Callable[[np.ndarray], Any]
+
+
+def sim_controller(name: str, env: gym.Env, seed: int | None = None) -> Controller:
+    """A scripted sim driver ("expert", "random", "zero") as a `Controller`."""
+    from ..drive import make_controller
+
+    return make_controller(name, env.unwrapped, seed)
+
+
+def _frame_layout(space: gym.Space) -> tuple[int, tuple[int, int]]:
+    if (isinstance(space, spaces.Box) and space.dtype == np.uint8
+            and len(space.shape) in (2, 3)):
+        shape = space.shape
+        return (1, shape) if len(shape) == 2 else (shape[0], shape[1:])
+    raise ValueError(f"recording needs gray frame observations, (stack, H, W) or (H, W) uint8; "
+                     f"this env's observation space is {space}")
+
+
+def _discrete_table(env: gym.Env) -> tuple[np.ndarray | None, dict | None]:
+    if not isinstance(env.action_space, spaces.Discrete):
+        return None, None
+    try:
+        table = np.asarray(env.get_wrapper_attr("table"), np.float32)
+    except AttributeError as exc:
+        raise ValueError("a discrete action space can be recorded only through a wrapper with a "
+                         "`table` of (steer, accel, brake) rows, like DiscretizeControls") from exc
+    if table.shape != (int(env.action_space.n), 3):
+        raise ValueError(f"the action table has shape {table.shape}, expected "
+                         f"({env.action_space.n}, 3)")
+    try:
+        levels = [int(v) for v in env.get_wrapper_attr("shape")]
+    except AttributeError:
+        levels = None
+    return table, {"n": int(env.action_space.n), "levels": levels}
+
+
+def writer_for_env(path: str | os.PathLike, env: gym.Env, *, source: str, force: bool = False,
+                   game_profile: str | None = None,
+                   preprocessing: Mapping[str, Any] | None = None,
+                   rewards: str | None = None) -> DatasetWriter:
+    """A `DatasetWriter` whose manifest describes `env` (frame size, stack, spec, actions)."""
+    stack, shape = _frame_layout(env.observation_space)
+    _, discrete = _discrete_table(env)
+    return DatasetWriter(path, source=source, frame_shape=shape, stack=stack, force=force,
+                         preprocessing=preprocessing, game_profile=game_profile,
+                         env_spec=spec_dict(env.spec), discrete=discrete, rewards=rewards)
+
+
+class _Frames:
+    """The newest frame of each observation, checked against the rolling-stack convention.
+
+    Storing one frame per step is lossless only if every stack is the previous one shifted by
+    one frame; anything else would be rebuilt wrong on reading, so it is refused here.
+    """
+
+    def __init__(self, stack: int) -> None:
+        self.stack = stack
+        self.prev: np.ndarray | None = None
+
+    def first(self, obs: Any) -> np.ndarray:
+        o = np.asarray(obs)
+        if self.stack > 1 and not (o == o[-1]).all():
+            raise ValueError("the reset observation is not its first frame repeated, so frames "
+                             "cannot be stored once each; record an env that stacks like Race-v0")
+        self.prev = o
+        return o[-1] if self.stack > 1 else o
+
+    def next(self, obs: Any) -> np.ndarray:
+        o = np.asarray(obs)
+        if self.stack > 1 and not np.array_equal(o[:-1], self.prev[1:]):
+            raise ValueError("an observation is not the previous stack shifted by one frame, so "
+                             "frames cannot be stored once each; record an env that stacks like "
+                             "Race-v0")
+        self.prev = o
+        return o[-1] if self.stack > 1 else o
+
+
+def record(env: gym.Env, controller: Controller, episodes: int, writer: DatasetWriter, *,
+           seed: int | None = None, raw: bool = False, options: Mapping[str, Any] | None = None,
+           meta: Mapping[str, Any] | None = None,
+           on_step: Callable[[int, int], None] | None = None,
+           on_episode: Callable[[EpisodeSummary], None] | None = None) -> list[EpisodeSummary]:
+    """Drives `episodes` episodes and writes each into `writer` as it ends.
+
+    Episode ``k`` is reset with ``seed + k`` when a seed is given. With `raw`, `env.render()`
+    (render_mode "rgb_array") is stored beside every frame. A controller with a ``reset()``
+    method has it called at the start of every episode. An exception, Ctrl-C included, drops
+    the episode in progress and propagates; the episodes written before it stay.
+    `on_step(episode, steps)` and `on_episode(summary)` report progress.
+    """
+    if episodes < 1:
+        raise ValueError(f"episodes must be at least 1, got {episodes}")
+    if raw and getattr(env, "render_mode", None) != "rgb_array":
+        raise ValueError("raw frames need an env made with render_mode='rgb_array'")
+    stack, shape = _frame_layout(env.observation_space)
+    if (stack, shape) != (writer.stack, writer.frame_shape):
+        raise ValueError(f"the env gives {stack} × {shape} observations, the dataset holds "
+                         f"{writer.stack} × {writer.frame_shape}")
+    table, _ = _discrete_table(env)
+    box = env.action_space if table is None else None
+    done: list[EpisodeSummary] = []
+    reset = getattr(controller, "reset", None)
+    for k in range(episodes):
+        ep_seed = None if seed is None else seed + k
+        obs, info = env.reset(seed=ep_seed, options=dict(options) if options else None)
+        frames = _Frames(stack)
+        writer.begin_episode(frames.first(obs), info, raw=env.render() if raw else None,
+                             seed=ep_seed, meta=meta)
+        try:
+            if callable(reset):
+                reset()
+            steps, finished = 0, False
+            while not finished:
+                action = controller(obs)
+                if table is not None:
+                    index = int(action)
+                    controls = table[index]
+                else:
+                    index = None
+                    controls = np.clip(np.asarray(action, np.float32), box.low, box.high)
+                obs, reward, terminated, truncated, info = env.step(action)
+                writer.add_step(controls, reward, terminated, truncated, frames.next(obs), info,
+                                raw=env.render() if raw else None, action_index=index)
+                steps += 1
+                finished = bool(terminated or truncated)
+                if on_step:
+                    on_step(k, steps)
+            summary = writer.end_episode()
+        except BaseException:
+            writer.abort_episode()
+            raise
+        done.append(summary)
+        if on_episode:
+            on_episode(summary)
+    return done
