@@ -1,0 +1,290 @@
+"""`pixeldrive record`, `pixeldrive replay`, `pixeldrive dataset info|verify|import`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import numpy as np
+
+from .common import console, track_arg
+
+DATASET_HELP = ("a dataset folder: manifest.json plus episodes/episode_NNNNNN.h5, one HDF5 file "
+                "per episode (docs/datasets.md)")
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    fmt = argparse.ArgumentDefaultsHelpFormatter
+    r = sub.add_parser(
+        "record", help="record driving sessions into a frame dataset",
+        description="Drive episodes and write every one into a dataset as it ends: the "
+        "128×128 gray frames (each stored once), the actions, rewards, flags, timestamps and "
+        "the sim's ground truth. An episode is written under a temporary name and renamed "
+        "when complete, so Ctrl-C or a crash loses at most the episode in progress. An "
+        "existing dataset is appended to; --force replaces it.", formatter_class=fmt)
+    r.add_argument("--source", choices=("sim",), default="sim",
+                   help="where the frames come from: the built-in sim")
+    r.add_argument("--controller", choices=("expert", "random", "zero"), default="expert",
+                   help="who drives: expert = the scripted pure-pursuit driver (ground truth)")
+    r.add_argument("--episodes", type=int, default=1, help="episodes to record")
+    r.add_argument("--out", required=True, metavar="DIR", help="dataset folder (created, or "
+                   "appended to)")
+    r.add_argument("--force", action="store_true", help="replace an existing dataset in --out")
+    r.add_argument("--track-seed", type=_tracks, default=0, metavar="SEED[,SEED...]",
+                   help="track seed or named track (circle, oval, classic); several, comma "
+                   "separated, are drawn from at every reset")
+    r.add_argument("--difficulty", choices=("easy", "normal", "hard"), default="normal")
+    r.add_argument("--camera", choices=("chase", "driver", "topdown"), default="chase")
+    r.add_argument("--laps", type=int, default=1, help="laps per episode")
+    r.add_argument("--max-steps", type=int, default=3000, help="env steps before truncation")
+    r.add_argument("--seed", type=int, default=0, help="reset seed of the first episode; "
+                   "episode k uses seed + k")
+    r.add_argument("--raw", action="store_true", help="also store the 480×360 colour view of "
+                   "every frame (about 20× the space of the gray frames)")
+    r.set_defaults(func=run_record)
+
+    p = sub.add_parser(
+        "replay", help="play a dataset back and print per-episode stats",
+        description="Play the episodes of a dataset back through DatasetReplayEnv (the same "
+        "observations as Race-v0) and print steps, return, laps and mean speed of each. "
+        "--video writes the colour frames where recorded (--raw), else the gray frames.",
+        formatter_class=fmt)
+    p.add_argument("dataset", help=DATASET_HELP)
+    p.add_argument("--episodes", type=_positions, metavar="I[,I...]",
+                   help="positions of the episodes to play (default: all)")
+    p.add_argument("--video", metavar="PATH", help="write an mp4 of the episodes")
+    p.add_argument("--json", action="store_true", help="print one JSON object per episode")
+    p.set_defaults(func=run_replay)
+
+    d = sub.add_parser("dataset", help="inspect, verify or import frame datasets",
+                       description="Look into frame datasets, check them byte by byte, or "
+                       "import a folder of images with a CSV of controls.")
+    dsub = d.add_subparsers(dest="dataset_command", metavar="SUBCOMMAND")
+    i = dsub.add_parser("info", help="episodes, steps, size on disk and read speed",
+                        description="Print what a dataset holds: episodes, steps, size on disk, "
+                        "stored bytes per gray frame against the raw 16 KiB, and frames/s of "
+                        "sequential reading measured now.", formatter_class=fmt)
+    i.add_argument("dataset", help=DATASET_HELP)
+    i.add_argument("--json", action="store_true", help="print one JSON object")
+    i.set_defaults(func=run_info)
+    v = dsub.add_parser("verify", help="read every byte and check every episode",
+                        description="Read every episode in full (HDF5 checksums catch corrupt "
+                        "bytes) and check its structure. Names each bad file and episode; exits "
+                        "1 if any is bad.", formatter_class=fmt)
+    v.add_argument("dataset", help=DATASET_HELP)
+    v.set_defaults(func=run_verify)
+    m = dsub.add_parser(
+        "import", help="import a folder of frames plus a CSV of controls",
+        description="Import a drive recorded elsewhere: a folder of images and a CSV with one "
+        "row per image (file name, timestamp, steering, pedals), as europilot writes. Row t's "
+        "controls are the action on frame t. Columns are found by common names (img/image, "
+        "timestamp/time, steer/steering/wheel-axis, accel/throttle/gas, brake) or named with "
+        "--map FIELD=COLUMN[:LO:HI], where LO:HI is the raw range mapped onto the control's "
+        "range (steer [-1, 1], pedals [0, 1]); e.g. --map steer=wheel-axis:-32768:32767,"
+        "accel=gas:0:65535. --preset europilot sets europilot's columns and ranges.",
+        formatter_class=fmt)
+    m.add_argument("images_dir", metavar="IMAGES_DIR", help="folder of the image files")
+    m.add_argument("csv", metavar="CSV", help="the CSV of controls")
+    m.add_argument("--out", required=True, metavar="DIR", help="dataset folder (created, or "
+                   "appended to: each import adds one episode)")
+    m.add_argument("--map", dest="mapping", metavar="FIELD=COLUMN[:LO:HI],...",
+                   help="fields: image, timestamp, steer, accel, brake")
+    m.add_argument("--preset", choices=("europilot",), help="a known layout's columns")
+    m.add_argument("--raw", action="store_true", help="also keep the colour images as they are")
+    m.add_argument("--size", type=int, default=128, help="gray frame width and height")
+    m.add_argument("--fps", type=float, default=10.0, help="frame rate assumed when neither a "
+                   "timestamp column nor time-stamped file names exist")
+    m.add_argument("--force", action="store_true", help="replace an existing dataset in --out")
+    m.set_defaults(func=run_import)
+    d.set_defaults(func=lambda args: d.print_help() or 2)
+
+
+def _tracks(value: str) -> int | str | list[int | str]:
+    parts = [track_arg(v.strip()) for v in value.split(",") if v.strip()]
+    if not parts:
+        raise argparse.ArgumentTypeError("give a track seed or name")
+    return parts[0] if len(parts) == 1 else parts
+
+
+def _positions(value: str) -> list[int]:
+    try:
+        return [int(v) for v in value.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{value!r}: give episode positions like 0,2,5") from None
+
+
+def _size(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if n < 1024 or unit == "GiB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024
+    return f"{n:.1f} GiB"
+
+
+def _bar(what: str):
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    return Progress(TextColumn(f"[bold]{what}[/bold]"), BarColumn(), MofNCompleteColumn(),
+                    TextColumn("{task.fields[status]}"), console=console, transient=True)
+
+
+def run_record(args: argparse.Namespace) -> int:
+    import gymnasium as gym
+
+    import pixeldrive  # noqa: F401  (registers Race-v0)
+
+    from ..data import record, sim_controller, writer_for_env
+
+    if args.episodes < 1:
+        raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
+    env = gym.make("pixeldrive/Race-v0", track_seed=args.track_seed, difficulty=args.difficulty,
+                   camera=args.camera, laps=args.laps, max_steps=args.max_steps,
+                   render_mode="rgb_array" if args.raw else None)
+    writer = writer_for_env(
+        args.out, env, source="sim", force=args.force, rewards="torcs",
+        preprocessing={"renderer": "pixeldrive sim camera, gray", "camera": args.camera,
+                       "raw": "480x360 RGB render" if args.raw else None})
+    with writer:
+        if writer.existing_episodes:
+            console.print(f"appending to {args.out} ({writer.existing_episodes} episodes there)")
+        bar = _bar("record")
+        task = bar.add_task("record", total=args.episodes, status="")
+
+        def step(k: int, steps: int) -> None:
+            if steps % 50 == 0:
+                bar.update(task, status=f"episode {k + 1}: step {steps}")
+
+        def done(s) -> None:
+            bar.advance(task)
+            console.print(f"episode {s.index}: {s.steps} steps  return {s.total_reward:.1f}  "
+                          f"→ {s.path.name}")
+        try:
+            with bar:
+                record(env, sim_controller(args.controller, env, args.seed), args.episodes,
+                       writer, seed=args.seed, raw=args.raw, on_step=step, on_episode=done,
+                       meta={"controller": args.controller})
+        except KeyboardInterrupt:
+            console.print(f"[yellow]stopped: {len(writer.written)} finished episode(s) kept in "
+                          f"{args.out}; the one in progress was dropped[/yellow]")
+            raise
+    console.print(f"{len(writer.written)} episode(s) written to {args.out}")
+    return 0
+
+
+def run_replay(args: argparse.Namespace) -> int:
+    from ..drive import VideoWriter
+    from ..envs.dataset import DatasetReplayEnv
+
+    env = DatasetReplayEnv(args.dataset, episodes=args.episodes,
+                           render_mode="rgb_array" if args.video else None)
+    video = None
+    try:
+        for pos in env.episodes:
+            obs, info = env.reset(options={"episode": pos})
+            if args.video and video is None:
+                frame = env.render()
+                video = VideoWriter(args.video, env.metadata["render_fps"],
+                                    (frame.shape[1], frame.shape[0]))
+            total, speeds, steps, done = 0.0, [], 0, False
+            while not done:
+                if video is not None:
+                    video.write(env.render())
+                obs, reward, terminated, truncated, info = env.step(None)
+                total += reward
+                steps += 1
+                if "speed" in info:
+                    speeds.append(info["speed"])
+                done = terminated or truncated
+            _show_episode(args, env.episode.index, steps, total, info, speeds)
+    except BaseException:
+        if video is not None:
+            video.close(keep=False)
+        raise
+    finally:
+        env.close()
+    if video is not None:
+        video.close()
+        console.print(f"video written to {args.video}")
+    return 0
+
+
+def _show_episode(args, index: int, steps: int, total: float, info: dict, speeds: list) -> None:
+    row = {"episode": index, "steps": steps, "return": None if math.isnan(total) else total,
+           "laps": info.get("laps_done"), "mean_speed": float(np.mean(speeds)) if speeds else None,
+           "termination": info.get("termination")}
+    if args.json:
+        print(json.dumps(row))
+        return
+    ret = "—" if row["return"] is None else f"{total:.1f}"
+    laps = "—" if row["laps"] is None else f"{row['laps']:.3f}"
+    speed = "—" if row["mean_speed"] is None else f"{row['mean_speed'] * 3.6:.0f} km/h"
+    end = f"  end: {row['termination']}" if row["termination"] else ""
+    console.print(f"episode {index}: {steps} steps  return {ret}  laps {laps}  "
+                  f"mean speed {speed}{end}")
+
+
+def run_info(args: argparse.Namespace) -> int:
+    from ..data import RAW_FRAME_BYTES, Dataset
+
+    ds = Dataset(args.dataset)
+    heads = [ds.episode_info(i) for i in range(len(ds))]
+    steps = sum(h.steps for h in heads)
+    bpf = ds.bytes_per_frame()
+    m = ds.manifest
+    row = {
+        "dataset": str(ds.root), "source": m.get("source"), "created": m.get("created"),
+        "env": (m.get("env_spec") or {}).get("id"), "game_profile": m.get("game_profile"),
+        "frame_shape": list(ds.frame_shape), "stack": ds.stack, "episodes": len(ds),
+        "steps": steps, "frames": steps + len(ds), "raw_episodes": sum(h.has_raw for h in heads),
+        "size_bytes": ds.size_bytes, "bytes_per_frame": bpf,
+        "raw_bytes_per_frame": RAW_FRAME_BYTES, "read_frames_per_s": ds.read_speed(),
+    }
+    if args.json:
+        print(json.dumps(row))
+        return 0
+    console.print(f"[bold]{ds.root}[/bold]  source {row['source']}  env {row['env'] or '—'}  "
+                  f"created {row['created']}")
+    console.print(f"episodes {len(ds)}  steps {steps:,}  frames {row['frames']:,} "
+                  f"({ds.frame_shape[0]}×{ds.frame_shape[1]} gray, stack {ds.stack})  "
+                  f"with colour frames: {row['raw_episodes']}")
+    console.print(f"size on disk {_size(row['size_bytes'])}  gray frame {bpf:,.0f} B stored vs "
+                  f"{RAW_FRAME_BYTES:,} B raw ({RAW_FRAME_BYTES / max(bpf, 1):.1f}× smaller)")
+    console.print(f"sequential read {row['read_frames_per_s']:,.0f} frames/s")
+    return 0
+
+
+def run_verify(args: argparse.Namespace) -> int:
+    from ..data import Dataset
+
+    ds = Dataset(args.dataset)
+    bar = _bar("verify")
+    task = bar.add_task("verify", total=max(1, len(ds)), status="")
+    with bar:
+        report = ds.verify(on_episode=lambda k, n: bar.update(task, completed=k))
+    for w in report.warnings:
+        console.print(f"[yellow]warning:[/yellow] {w}")
+    for p in report.problems:
+        console.print(f"[red]bad:[/red] {p}")
+    if report.ok:
+        console.print(f"OK: {report.episodes} episodes, {report.steps:,} steps, "
+                      f"{report.frames:,} frames read and checked")
+        return 0
+    console.print(f"[red]{len(report.problems)} problem(s)[/red]; {report.episodes} of "
+                  f"{len(ds)} episodes read cleanly")
+    return 1
+
+
+def run_import(args: argparse.Namespace) -> int:
+    from ..data import import_folder
+
+    bar = _bar("import")
+    task = bar.add_task("import", total=None, status="")
+    with bar:
+        s = import_folder(args.images_dir, args.csv, args.mapping, out=args.out,
+                          preset=args.preset, force=args.force, raw=args.raw, size=args.size,
+                          fps=args.fps,
+                          on_row=lambda k, n: bar.update(task, completed=k, total=n))
+    console.print(f"imported {s.steps + 1} frames ({s.steps} steps) as episode {s.index} of "
+                  f"{args.out} → {s.path.name}")
+    return 0
