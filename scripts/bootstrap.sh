@@ -29,13 +29,17 @@ if [ ! -x .venv/bin/python ]; then
   echo "bootstrap: creating .venv"
   "$PYTHON" -m venv .venv
 fi
-PIP=".venv/bin/python -m pip"
-$PIP install -q --upgrade pip
+# pip can be configured with local find-links folders that do not exist on every machine;
+# its warnings about them are noise here
+pip_install() {
+  .venv/bin/python -m pip install -q "$@" 2>&1 | { grep -v "^WARNING: Location 'file://" || true; }
+}
+pip_install --upgrade pip
 # torch is pinned here, not in pyproject.toml: the CPU wheel of this version
 if ! .venv/bin/python -c "import torch, sys; sys.exit(torch.__version__.split('+')[0] != '$TORCH_VERSION')" 2>/dev/null; then
   echo "bootstrap: installing torch==$TORCH_VERSION"
-  $PIP install -q "torch==$TORCH_VERSION"
+  pip_install "torch==$TORCH_VERSION"
 fi
 echo "bootstrap: installing pixeldrive[dev]"
-$PIP install -q -e ".[dev]"
+pip_install -e ".[dev]"
 echo "bootstrap: done (.venv/bin/pixeldrive --help)"
