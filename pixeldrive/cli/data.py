@@ -7,6 +7,7 @@ import json
 import math
 
 import numpy as np
+from rich.markup import escape
 
 from .common import console, track_arg
 
@@ -243,7 +244,7 @@ def run_info(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(row))
         return 0
-    console.print(f"[bold]{ds.root}[/bold]  source {row['source']}  env {row['env'] or '—'}  "
+    console.print(f"[bold]{escape(str(ds.root))}[/bold]  source {row['source']}  env {row['env'] or '—'}  "
                   f"created {row['created']}")
     console.print(f"episodes {len(ds)}  steps {steps:,}  frames {row['frames']:,} "
                   f"({ds.frame_shape[0]}×{ds.frame_shape[1]} gray, stack {ds.stack})  "
@@ -263,9 +264,9 @@ def run_verify(args: argparse.Namespace) -> int:
     with bar:
         report = ds.verify(on_episode=lambda k, n: bar.update(task, completed=k))
     for w in report.warnings:
-        console.print(f"[yellow]warning:[/yellow] {w}")
+        console.print("[yellow]warning:[/yellow]", escape(w))
     for p in report.problems:
-        console.print(f"[red]bad:[/red] {p}")
+        console.print("[red]bad:[/red]", escape(p))
     if report.ok:
         console.print(f"OK: {report.episodes} episodes, {report.steps:,} steps, "
                       f"{report.frames:,} frames read and checked")

@@ -35,7 +35,7 @@ LOCK = ".lock"
 RAW_FRAME_BYTES = 128 * 128  # an uncompressed 128×128 gray frame, the yardstick of bytes/frame
 ACTION_NAMES = ("steer", "accel", "brake")
 COMPRESSION = "gzip"
-COMPRESSION_LEVEL = 1  # level 1 compresses sim frames within 5 % of level 6 at 3× the speed
+COMPRESSION_LEVEL = 1  # within 6 % of level 6 in size at 3× its write speed (docs/datasets.md)
 CHUNK_BYTES = 512 * 1024  # under HDF5's default 1 MiB chunk cache, so a read never thrashes it
 
 _EPISODE_RE = re.compile(r"^episode_(\d{6,})\.h5$")
