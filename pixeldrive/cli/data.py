@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+import signal
+import threading
+from collections.abc import Callable, Iterator
 
 import numpy as np
 from rich.markup import escape
@@ -130,6 +134,34 @@ def _bar(what: str):
                     TextColumn("{task.fields[status]}"), console=console, transient=True)
 
 
+@contextlib.contextmanager
+def _ctrl_c_at_step_boundary() -> Iterator[Callable[[], None]]:
+    """Ctrl-C stops long work at the next step, where stopping is clean; a second one at once.
+
+    A KeyboardInterrupt raised anywhere, say in a finalizer run by the garbage collector, can
+    be swallowed there; a flag checked between steps cannot.
+    """
+    pressed = threading.Event()
+
+    def handler(signum, frame) -> None:
+        if pressed.is_set():
+            raise KeyboardInterrupt
+        pressed.set()
+
+    def check() -> None:
+        if pressed.is_set():
+            raise KeyboardInterrupt
+
+    if threading.current_thread() is not threading.main_thread():
+        yield check  # signal handlers can only be set from the main thread
+        return
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield check
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def run_record(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
@@ -146,13 +178,14 @@ def run_record(args: argparse.Namespace) -> int:
         args.out, env, source="sim", force=args.force, rewards="torcs",
         preprocessing={"renderer": "pixeldrive sim camera, gray", "camera": args.camera,
                        "raw": "480x360 RGB render" if args.raw else None})
-    with writer:
+    with writer, _ctrl_c_at_step_boundary() as check_ctrl_c:
         if writer.existing_episodes:
             console.print(f"appending to {args.out} ({writer.existing_episodes} episodes there)")
         bar = _bar("record")
         task = bar.add_task("record", total=args.episodes, status="")
 
         def step(k: int, steps: int) -> None:
+            check_ctrl_c()
             if steps % 50 == 0:
                 bar.update(task, status=f"episode {k + 1}: step {steps}")
 
@@ -281,11 +314,15 @@ def run_import(args: argparse.Namespace) -> int:
 
     bar = _bar("import")
     task = bar.add_task("import", total=None, status="")
-    with bar:
+
+    def row(k: int, n: int) -> None:
+        check_ctrl_c()
+        bar.update(task, completed=k, total=n)
+
+    with bar, _ctrl_c_at_step_boundary() as check_ctrl_c:
         s = import_folder(args.images_dir, args.csv, args.mapping, out=args.out,
                           preset=args.preset, force=args.force, raw=args.raw, size=args.size,
-                          fps=args.fps,
-                          on_row=lambda k, n: bar.update(task, completed=k, total=n))
+                          fps=args.fps, on_row=row)
     console.print(f"imported {s.steps + 1} frames ({s.steps} steps) as episode {s.index} of "
                   f"{args.out} → {s.path.name}")
     return 0

@@ -172,6 +172,20 @@ def _load(f: h5py.File, index: int, path: Path, raw: bool, frames: bool) -> Epis
     return ep
 
 
+def _load_checked(f: h5py.File, index: int, path: Path) -> Episode:
+    """Loads an episode and reads its raw colour frames a chunk at a time, for the checksums.
+
+    Raw frames are read and dropped: a long colour episode does not fit in memory whole.
+    """
+    ep = _load(f, index, path, raw=False, frames=True)
+    if "raw" in f:
+        raw = f["raw"]
+        rows = raw.chunks[0] if raw.chunks else 1
+        for start in range(0, raw.shape[0], rows):
+            raw[start: start + rows]
+    return ep
+
+
 def _check_shapes(ep: Episode, n: int, f: h5py.File, check_frames: bool) -> None:
     def bad(what: str) -> CorruptEpisodeError:
         return CorruptEpisodeError(ep.index, ep.path, f"inconsistent episode: {what}")
@@ -301,7 +315,7 @@ class Dataset:
         total = len(self._files)
         for k, (index, path) in enumerate(self._files):
             try:
-                ep = _read(index, path, lambda f, i=index, p=path: _load(f, i, p, True, True))
+                ep = _read(index, path, lambda f, i=index, p=path: _load_checked(f, i, p))
                 report.problems.extend(_semantic_problems(ep, self.frame_shape))
                 report.episodes += 1
                 report.steps += ep.steps

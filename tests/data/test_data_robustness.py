@@ -15,18 +15,19 @@ from pixeldrive.data import CorruptEpisodeError, Dataset, DatasetWriter, record,
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_an_exception_in_the_controller_keeps_every_finished_episode(tmp_path):
+@pytest.mark.parametrize("error", [RuntimeError, KeyboardInterrupt])
+def test_an_exception_in_the_controller_keeps_every_finished_episode(tmp_path, error):
     env = make_sim(20)
     calls = {"n": 0}
 
     def controller(obs):
         calls["n"] += 1
         if calls["n"] == 2 * 20 + 7:  # the middle of the third episode
-            raise RuntimeError("controller failed")
+            raise error("controller failed")
         return np.array([0.0, 1.0, 0.0], np.float32)
 
     with writer_for_env(tmp_path / "d", env, source="sim") as w, \
-            pytest.raises(RuntimeError, match="controller failed"):
+            pytest.raises(error, match="controller failed"):
         record(env, controller, 5, w, seed=0)
     ds = Dataset(tmp_path / "d")
     assert len(ds) == 2 and [e.steps for e in ds] == [20, 20]
@@ -156,3 +157,39 @@ def test_an_unreadable_manifest_is_an_error_naming_it(tmp_path):
     (tmp_path / "m" / "manifest.json").write_text("{not json")
     with pytest.raises(RuntimeError, match="manifest.json: unreadable manifest"):
         Dataset(tmp_path / "m")
+
+
+def test_verify_reads_the_colour_frames_too(tmp_path):
+    record_sim(tmp_path / "raw", episodes=1, max_steps=4, raw=True)
+    path = Dataset(tmp_path / "raw").paths[0]
+    with h5py.File(path, "r") as f:
+        info = f["raw"].id.get_chunk_info(2)
+    with open(path, "r+b") as f:
+        f.seek(info.byte_offset + info.size // 2)
+        f.write(bytes(64))
+    ds = Dataset(tmp_path / "raw")
+    assert ds.episode(0).steps == 4  # the gray frames are intact
+    report = ds.verify()
+    assert not report.ok and "episode 0" in report.problems[0] and "checksum" in report.problems[0]
+
+
+def test_ctrl_c_during_cli_recording_keeps_finished_episodes(tmp_path):
+    out = tmp_path / "ctrlc"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "import sys; from pixeldrive.cli import main; sys.exit(main())",
+         "record", "--out", str(out), "--episodes", "1000", "--max-steps", "40",
+         "--track-seed", "oval"],
+        stderr=subprocess.PIPE, text=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    try:
+        for line in proc.stderr:
+            if line.startswith("episode 1:"):
+                break
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err[-2000:]
+    kept = int(err.split("stopped: ")[1].split()[0])
+    ds = Dataset(out)
+    assert len(ds) == kept >= 2 and ds.verify().ok
+    assert not list((out / "episodes").glob(".*partial"))
