@@ -29,7 +29,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "when complete, so Ctrl-C or a crash loses at most the episode in progress. An "
         "existing dataset is appended to; --force replaces it.", formatter_class=fmt)
     r.add_argument("--source", choices=("sim",), default="sim",
-                   help="where the frames come from: the built-in sim")
+                   help="where the frames come from: the built-in sim (the screen comes "
+                   "with Screen-v0)")
     r.add_argument("--controller", choices=("expert", "random", "zero"), default="expert",
                    help="who drives: expert = the scripted pure-pursuit driver (ground truth)")
     r.add_argument("--episodes", type=int, default=1, help="episodes to record")

@@ -110,7 +110,8 @@ def record(env: gym.Env, controller: Controller, episodes: int, writer: DatasetW
     (render_mode "rgb_array") is stored beside every frame. A controller with a ``reset()``
     method has it called at the start of every episode. An exception, Ctrl-C included, drops
     the episode in progress and propagates; the episodes written before it stay.
-    `on_step(episode, steps)` and `on_episode(summary)` report progress.
+    `on_step(episode, steps)` and `on_episode(summary)` report progress. Each episode's
+    `meta` holds `meta` and the env's spec.
     """
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
@@ -122,6 +123,8 @@ def record(env: gym.Env, controller: Controller, episodes: int, writer: DatasetW
                          f"{writer.stack} × {writer.frame_shape}")
     table, _ = _discrete_table(env)
     box = env.action_space if table is None else None
+    # per episode too: episodes appended later may come from an env made with other arguments
+    meta = {**dict(meta or {}), "env_spec": spec_dict(env.spec)}
     done: list[EpisodeSummary] = []
     reset = getattr(controller, "reset", None)
     for k in range(episodes):

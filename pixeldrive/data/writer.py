@@ -143,6 +143,7 @@ class DatasetWriter:
                              f"{MANIFEST}); choose a new or empty folder")
         (self.root / EPISODES).mkdir(parents=True, exist_ok=True)
         self._lock_fd = self._lock()
+        has_manifest = (self.root / MANIFEST).is_file()  # again: another writer may have made it
         try:
             if has_manifest and force:
                 self._clear()

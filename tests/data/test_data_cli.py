@@ -19,7 +19,9 @@ def test_record_append_replay_info_verify(tmp_path, capsys):
     assert main(base + ["--episodes", "1", "--controller", "expert", "--seed", "4"]) == 0
     ds = Dataset(out)
     assert len(ds) == 3 and ds.manifest["env_spec"]["id"] == "pixeldrive/Race-v0"
-    assert ds.episode(2).meta == {"controller": "expert"} and ds.episode(2).seed == 4
+    meta = ds.episode(2).meta
+    assert meta["controller"] == "expert" and ds.episode(2).seed == 4
+    assert meta["env_spec"]["kwargs"]["track_seed"] == "oval"
     capsys.readouterr()
 
     video = tmp_path / "replay.mp4"
