@@ -1,0 +1,273 @@
+"""Game profiles: how to see, drive and restart one game, from `configs/games/NAME.yaml`.
+
+A profile names the window to capture (or a fixed screen region), an optional crop inside it,
+the actuator and its key bindings or gamepad axes, the control rate, the key sequence that
+restarts a race and the reward settings. Profiles are validated before anything opens; an error
+names the file, the field and the reason (a `ConfigError`, like training configs).
+"""
+
+from __future__ import annotations
+
+import time
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from .config import ConfigError
+
+GAMES_PACKAGE_DIR = "games"
+BUILTIN_GAME = "pixeldrive"
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+def _check_region_text(value: str | None) -> str | None:
+    if value is None:
+        return None
+    from capture import Region, RegionError
+
+    try:
+        if not value.strip().startswith("monitor:"):
+            Region.parse(value)
+    except RegionError as exc:
+        raise ValueError(str(exc)) from None
+    return value
+
+
+class KeysConfig(_Strict):
+    """X keysym names for the keyboard actuator (`xev` shows the name of any key)."""
+
+    left: str = "Left"
+    right: str = "Right"
+    accel: str = "Up"
+    brake: str = "Down"
+    period: float = Field(0.1, gt=0.0, le=2.0)  # duty-cycle period for analog values (s)
+
+    @model_validator(mode="after")
+    def _distinct(self) -> KeysConfig:
+        names = (self.left, self.right, self.accel, self.brake)
+        if len(set(names)) != 4:
+            raise ValueError("left: the four keys must be different keys")
+        return self
+
+
+class GamepadConfig(_Strict):
+    """Virtual gamepad settings; which fields apply depends on the actuator."""
+
+    name: str = "pixeldrive virtual gamepad"  # uinput: the device name games list
+    device_id: int = Field(1, ge=1, le=16)  # vjoy: the vJoy device number
+    steer_axis: str = "X"  # vjoy only: uinput and vgamepad have a fixed Xbox 360 layout
+    accel_axis: str = "RZ"
+    brake_axis: str = "Z"
+
+
+class KeyPress(_Strict):
+    key: str  # X keysym name, e.g. Escape, Return, F2, r
+    hold: float = Field(0.05, ge=0.0, le=5.0)  # seconds the key stays down
+    after: float = Field(0.3, ge=0.0, le=30.0)  # seconds to wait before the next key
+
+
+class ResetConfig(_Strict):
+    keys: list[KeyPress] = Field(default_factory=list)  # pressed in order at every reset
+    settle: float = Field(0.5, ge=0.0, le=60.0)  # seconds to wait after the keys
+
+
+class RewardConfig(_Strict):
+    source: Literal["constant", "estimator"] = "constant"
+    value: float = 0.0  # constant: reward of every step
+    stuck_steps: int = Field(50, ge=1)  # steps of an (almost) unchanging picture that end it
+    stuck_threshold: float = Field(0.5, ge=0.0, le=255.0)  # mean gray change per pixel
+    offroad_grace: int = Field(0, ge=0)  # estimator: steps off the road before it ends
+    offroad_penalty: float = Field(20.0, ge=0.0)  # estimator: reward of that last step, negated
+    options: dict[str, Any] = Field(default_factory=dict)  # RewardEstimator keyword arguments
+
+
+class LaunchConfig(_Strict):
+    """How `--headless` starts the game on the virtual display."""
+
+    builtin: bool = False  # run `pixeldrive window` with `args`
+    command: list[str] | None = None  # or any other program, argv style
+    args: list[str] = Field(default_factory=list)
+    timeout: float = Field(20.0, gt=0.0, le=600.0)  # seconds for its window to appear
+
+    @model_validator(mode="after")
+    def _one(self) -> LaunchConfig:
+        if self.builtin == bool(self.command):
+            raise ValueError("builtin: set `builtin: true` or a `command`, exactly one")
+        return self
+
+
+class GameProfile(_Strict):
+    name: str
+    description: str = ""
+    window: str | None = None  # window title to capture, matched per `match`
+    match: Literal["substring", "exact", "regex"] = "substring"
+    region: str | None = None  # or a fixed screen region "x,y,w,h" / "monitor:N"
+    crop: str | None = None  # "x,y,w,h" inside the window's client area (leave out a HUD)
+    actuator: Literal["xtest", "uinput", "vjoy", "vgamepad", "null"] = "xtest"
+    keys: KeysConfig = Field(default_factory=KeysConfig)
+    gamepad: GamepadConfig = Field(default_factory=GamepadConfig)
+    max_steer_rate: float | None = Field(8.0, gt=0.0)  # steer units per second; null: no limit
+    control_hz: float = Field(10.0, gt=0.0, le=240.0)
+    max_steps: int | None = Field(3000, ge=1)  # steps before an episode is truncated
+    reset: ResetConfig = Field(default_factory=ResetConfig)
+    reward: RewardConfig = Field(default_factory=RewardConfig)
+    # XTest keys go to the window with the keyboard focus: give it to the game at every reset.
+    focus: bool = True
+    launch: LaunchConfig | None = None
+    start_hint: str = ""  # how to start the game, shown when its window is missing
+
+    _check_region = field_validator("region", "crop")(_check_region_text)
+
+    @model_validator(mode="after")
+    def _target(self) -> GameProfile:
+        if (self.window is None) == (self.region is None):
+            raise ValueError("window: give a window title or a screen region, exactly one")
+        if self.crop is not None and self.window is None:
+            raise ValueError("crop: a crop applies inside a window; a region is already cropped")
+        if self.crop is not None and self.crop.strip().startswith("monitor:"):
+            raise ValueError("crop: must be 'x,y,w,h' inside the window's client area")
+        if self.launch is not None and self.window is None:
+            raise ValueError("launch: a launched game is found by its window title; set window")
+        pad = self.gamepad
+        remapped = (pad.steer_axis, pad.accel_axis, pad.brake_axis) != ("X", "RZ", "Z")
+        if remapped and self.actuator != "vjoy":
+            raise ValueError(f"gamepad.steer_axis: only the vjoy actuator maps gamepad axes "
+                             f"(uinput and vgamepad are fixed Xbox 360 pads); this profile "
+                             f"uses {self.actuator}")
+        return self
+
+    @property
+    def period(self) -> float:
+        """Seconds per control step."""
+        return 1.0 / self.control_hz
+
+    def actuator_kwargs(self, name: str, display: str | None = None) -> dict[str, Any]:
+        """Keyword arguments for `actuation.make_actuator(name, ...)` from this profile."""
+        from actuation import KeyBindings
+
+        kw: dict[str, Any] = {"max_steer_rate": self.max_steer_rate}
+        if name == "xtest":
+            k = self.keys
+            kw.update(display=display, period=k.period,
+                      bindings=KeyBindings(k.left, k.right, k.accel, k.brake))
+        elif name == "uinput":
+            kw["name"] = self.gamepad.name
+        elif name == "vjoy":
+            pad = self.gamepad
+            kw.update(device_id=pad.device_id, steer_axis=pad.steer_axis,
+                      accel_axis=pad.accel_axis, brake_axis=pad.brake_axis)
+        return kw
+
+
+def _loc(loc: tuple) -> str:
+    return ".".join(str(p) for p in loc if not str(p).startswith("function-")) or "(top level)"
+
+
+def validate_profile(data: Any, source: str = "<profile>") -> GameProfile:
+    """A mapping → `GameProfile`, or `ConfigError` naming `source`, the field and the reason."""
+    if not isinstance(data, dict):
+        raise ConfigError(source, "(top level)",
+                          f"expected a mapping of fields, got {type(data).__name__}")
+    try:
+        return GameProfile.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = _loc(tuple(err.get("loc", ())))
+        msg = str(err.get("msg", "invalid"))
+        if msg.startswith("Value error, "):
+            msg = msg[len("Value error, "):]
+            # model-level checks name their own field before the first colon
+            head, sep, rest = msg.partition(": ")
+            if sep and " " not in head:
+                loc = head if loc == "(top level)" else f"{loc}.{head}"
+                msg = rest
+        if err.get("type") == "extra_forbidden":
+            msg = "unknown field (a typo? see configs/games/pixeldrive.yaml for every field)"
+        raise ConfigError(source, loc, msg) from None
+
+
+def games_dir() -> Path:
+    """The folder of the shipped profiles, in the checkout or the installed package."""
+    return Path(str(resources.files("configs").joinpath(GAMES_PACKAGE_DIR)))
+
+
+def list_games() -> list[str]:
+    """Names of the shipped profiles."""
+    return sorted(p.stem for p in games_dir().glob("*.yaml"))
+
+
+def load_profile(name_or_path: str | Path) -> GameProfile:
+    """A shipped profile by name (`pixeldrive`, `torcs`) or a YAML file by path."""
+    path = Path(name_or_path)
+    if path.suffix not in (".yaml", ".yml") and not path.is_file():
+        path = games_dir() / f"{name_or_path}.yaml"
+        if not path.exists():
+            raise ConfigError(str(name_or_path), "(name)", "not a file and not a shipped game; "
+                              f"games: {', '.join(list_games())}")
+    elif not path.exists():
+        raise ConfigError(str(path), "(file)", "no such file")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(str(path), "(syntax)", f"not valid YAML: {exc}") from None
+    return validate_profile(data, str(path))
+
+
+class KeyTapper:
+    """Presses single keys through XTest, for a profile's reset sequence (menus, restarts),
+    and hands the keyboard focus to the game's window.
+
+    Separate from the driving actuator on purpose: reset keys are not Controls, and a gamepad
+    actuator still needs Esc and Return for a game's menus.
+    """
+
+    def __init__(self, display: str | None = None) -> None:
+        from actuation._deps import require
+
+        require("Xlib", extra="x11", backend="the reset key sequence", package="python-xlib")
+        from Xlib import XK, X
+        from Xlib import display as xdisplay
+        from Xlib.ext import xtest
+
+        from capture import require_display
+
+        self._X, self._XK, self._xtest = X, XK, xtest
+        self._display = xdisplay.Display(require_display(display))
+
+    def keycode(self, name: str) -> int:
+        keysym = self._XK.string_to_keysym(name)
+        code = self._display.keysym_to_keycode(keysym) if keysym else 0
+        if not code:
+            raise ValueError(f"reset key {name!r} is not a key on this display; use an X keysym "
+                             f"name such as Escape, Return, F2 or r")
+        return int(code)
+
+    def focus(self, window_id: int) -> None:
+        """Give `window_id` the keyboard focus (a window manager may still move it later)."""
+        window = self._display.create_resource_object("window", int(window_id))
+        window.set_input_focus(self._X.RevertToParent, self._X.CurrentTime)
+        self._display.sync()
+
+    def press(self, keys: list[KeyPress]) -> None:
+        """Press each key for its `hold`, then wait its `after`; never leaves one down."""
+        for item in keys:
+            code = self.keycode(item.key)
+            self._xtest.fake_input(self._display, self._X.KeyPress, code)
+            self._display.sync()
+            try:
+                time.sleep(item.hold)
+            finally:
+                self._xtest.fake_input(self._display, self._X.KeyRelease, code)
+                self._display.sync()
+            time.sleep(item.after)
+
+    def close(self) -> None:
+        display, self._display = self._display, None
+        if display is not None:
+            display.close()
