@@ -15,7 +15,7 @@ from rich.markup import escape
 from .. import __version__
 from .common import console
 
-COMMANDS = ["sim", "train", "data"]
+COMMANDS = ["sim", "train", "data", "screen"]
 
 EPILOG = """\
 first steps:
