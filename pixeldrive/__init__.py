@@ -9,3 +9,5 @@ __version__ = "0.1.0"
 
 if "pixeldrive/Race-v0" not in registry:
     register(id="pixeldrive/Race-v0", entry_point="pixeldrive.envs.race:RaceEnv")
+if "pixeldrive/Screen-v0" not in registry:
+    register(id="pixeldrive/Screen-v0", entry_point="pixeldrive.envs.screen:ScreenEnv")

@@ -1,0 +1,397 @@
+"""`pixeldrive/Screen-v0`: any game on the screen as a gymnasium env, in real time.
+
+Observation and action spaces are Race-v0's — `Box(0, 255, (stack, size, size), uint8)` gray
+frames, oldest first, and `Box([-1, 0, 0], [1, 1, 1])` (steer, accel, brake) — so an agent
+trained in the sim drives a game unchanged. Frames come from `capture`, go through the same
+`preprocess_frame` and `FrameStacker` as every source, and actions leave through an `actuation`
+backend, as a game profile (`configs/games/*.yaml`) describes.
+
+Time: step `k` nominally starts when the observation of step `k-1` was taken. `step(a)` sends
+`a` at once (the start of the step) and takes the next observation at the step's nominal end,
+so observations come at a fixed rate and the policy's thinking time is taken out of the step
+it acts in, while the previous action stays applied. A call later than `overrun_tolerance`
+periods is an overrun: it is counted and reported in `info`, and the schedule restarts from
+that moment rather than squeezing the following steps to catch up.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+import cv2
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ..games import GameProfile, KeyTapper, RewardConfig, load_profile
+from .preprocess import preprocess_frame
+from .race import ACTION_HIGH, ACTION_LOW, validate_action
+from .stack import FrameStacker
+
+_RATE_WINDOW = 50  # steps in the achieved-rate estimate
+_STUCK_SIZE = 64  # side of the gray thumbnail the stuck detector compares
+
+
+@dataclass(frozen=True)
+class RewardSignal:
+    """What a reward source says about one frame."""
+
+    reward: float
+    terminated: bool = False
+    reason: str | None = None
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+@runtime_checkable
+class RewardSource(Protocol):
+    """Scores captured frames: `reset()` at each episode, then one call per frame.
+
+    The frame of `reset()` is scored too, and its answer ignored, so that a source comparing
+    consecutive frames (speed from motion, a still picture) has a first one.
+    """
+
+    def reset(self) -> None: ...
+
+    def __call__(self, frame: np.ndarray) -> RewardSignal | float: ...
+
+
+RewardLike = RewardSource | Callable[[np.ndarray], "RewardSignal | float"]
+
+
+class ConstantReward:
+    """`value` per step; the episode ends once the picture barely changes for `stuck_steps`.
+
+    A car that is stopped, crashed into a wall or sitting in a menu shows the same picture
+    frame after frame; the mean absolute gray change of a small thumbnail under `threshold`
+    is that, in any game, without knowing anything about it.
+    """
+
+    def __init__(self, value: float = 0.0, stuck_steps: int = 50, threshold: float = 0.5) -> None:
+        if stuck_steps < 1:
+            raise ValueError(f"stuck_steps must be at least 1, got {stuck_steps}")
+        self.value, self.stuck_steps, self.threshold = float(value), stuck_steps, threshold
+        self.reset()
+
+    def reset(self) -> None:
+        self._previous: np.ndarray | None = None
+        self.still_steps = 0
+
+    def __call__(self, frame: np.ndarray) -> RewardSignal:
+        small = cv2.resize(preprocess_frame(frame, _STUCK_SIZE * 2), (_STUCK_SIZE, _STUCK_SIZE),
+                           interpolation=cv2.INTER_AREA).astype(np.int16)
+        change = float("inf") if self._previous is None else float(
+            np.abs(small - self._previous).mean())
+        self._previous = small
+        self.still_steps = self.still_steps + 1 if change < self.threshold else 0
+        stuck = self.still_steps >= self.stuck_steps
+        return RewardSignal(self.value, stuck, "stuck" if stuck else None,
+                            {"picture_change": change, "still_steps": self.still_steps})
+
+
+class EstimatorReward:
+    """`pixeldrive.reward.RewardEstimator` as a reward source: its reward, off-road, stuck."""
+
+    def __init__(self, cfg: RewardConfig) -> None:
+        try:
+            from ..reward import RewardEstimator  # type: ignore[attr-defined]
+        except ImportError as exc:
+            raise ValueError(f"reward.source 'estimator' needs pixeldrive.reward."
+                             f"RewardEstimator, which this installation cannot import ({exc}); "
+                             f"use reward.source: constant") from None
+        self.cfg = cfg
+        self.estimator = RewardEstimator(**cfg.options)
+        self._offroad = 0
+
+    def reset(self) -> None:
+        self.estimator.reset()
+        self._offroad = 0
+
+    def __call__(self, frame: np.ndarray) -> RewardSignal:
+        est = self.estimator.update(frame)
+        info = {k: getattr(est, k) for k in ("speed", "track_pos", "angle", "confidence",
+                                             "off_road", "stuck") if hasattr(est, k)}
+        self._offroad = self._offroad + 1 if getattr(est, "off_road", False) else 0
+        if self._offroad > self.cfg.offroad_grace:
+            return RewardSignal(-self.cfg.offroad_penalty, True, "off_track", info)
+        if getattr(est, "stuck", False):
+            return RewardSignal(float(est.reward), True, "stuck", info)
+        return RewardSignal(float(est.reward), False, None, info)
+
+
+def make_reward_source(cfg: RewardConfig) -> RewardSource:
+    """The reward source a profile's `reward` section names."""
+    if cfg.source == "estimator":
+        return EstimatorReward(cfg)
+    return ConstantReward(cfg.value, cfg.stuck_steps, cfg.stuck_threshold)
+
+
+class ScreenEnv(gym.Env):
+    """A game on the screen, captured, preprocessed, and driven through an actuator.
+
+    Args:
+        game: a shipped profile name (`pixeldrive`, `torcs`), a YAML path or a `GameProfile`.
+        title: capture this window title instead of the profile's (matched per the profile).
+        display: X display name; default `$DISPLAY`.
+        actuator: a backend name to use instead of the profile's, or an open `Actuator`
+            (which `close()` puts in neutral but leaves open).
+        reward: a `RewardSource` or any callable frame -> reward or `RewardSignal`; default
+            the profile's reward section.
+        control_hz, max_steps: override the profile's control rate and episode length.
+        size, stack: observation frames, as in Race-v0 (128 and 4).
+        overrun_tolerance: lateness, in periods, a step absorbs before it counts as an overrun.
+        reset_keys: press the profile's reset sequence at every reset.
+        render_mode: None or "rgb_array" (the last captured frame).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, game: str | Path | GameProfile = "pixeldrive", *, title: str | None = None,
+                 display: str | None = None, actuator: Any = None, reward: RewardLike | None = None,
+                 control_hz: float | None = None, max_steps: int | None = None, size: int = 128,
+                 stack: int = 4, overrun_tolerance: float = 0.5, reset_keys: bool = True,
+                 render_mode: str | None = None) -> None:
+        from capture import require_display
+
+        self.profile = game if isinstance(game, GameProfile) else load_profile(game)
+        p = self.profile
+        if control_hz is not None and not control_hz > 0:
+            raise ValueError(f"ScreenEnv argument control_hz={control_hz!r}: must be positive")
+        if size < 16 or stack < 1:
+            raise ValueError(f"ScreenEnv arguments size={size}, stack={stack}: need size >= 16 "
+                             f"and stack >= 1")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"ScreenEnv argument render_mode={render_mode!r}: None or rgb_array")
+        self.period = 1.0 / (control_hz or p.control_hz)
+        self.max_steps = max_steps if max_steps is not None else p.max_steps
+        self.size, self.stack, self.render_mode = size, stack, render_mode
+        self.overrun_tolerance, self.reset_keys = overrun_tolerance, reset_keys
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.period)}
+        self.observation_space = spaces.Box(0, 255, (stack, size, size), np.uint8)
+        self.action_space = spaces.Box(ACTION_LOW, ACTION_HIGH, dtype=np.float32)
+        self._reward = reward if reward is not None else make_reward_source(p.reward)
+        self._stacker = FrameStacker(stack, size, size)
+        self.capture: Any = None
+        self.actuator: Any = None
+        self._tapper: KeyTapper | None = None
+        self._owns_actuator = False
+        self._closed = False
+        self._frame: Any = None
+        self._t_end: float | None = None
+        self._stamps: deque[float] = deque(maxlen=_RATE_WINDOW)
+        self._steps = self._overruns = 0
+        self._return = self._capture_ms = 0.0
+        self._window_lost = False
+        self.title = title if title is not None else p.window
+        try:
+            self.display = require_display(display)
+            self._open_capture()
+            self._open_actuator(actuator)
+        except BaseException:
+            self.close()
+            raise
+
+    def _open_capture(self) -> None:
+        from capture import ScreenCapture, WindowNotFoundError
+
+        p = self.profile
+        try:
+            # refresh_every=1: a closed window is noticed at the next grab, not ten grabs later
+            # (until then mss would go on reading whatever is now on screen in its place).
+            self.capture = ScreenCapture(
+                region=p.crop if self.title is not None else p.region, window=self.title,
+                display=self.display, match=p.match, refresh_every=1)
+        except WindowNotFoundError as exc:
+            hint = f" Start the game first: {p.start_hint}" if p.start_hint else ""
+            raise WindowNotFoundError(f"{exc}{hint}") from None
+
+    def _open_actuator(self, actuator: Any) -> None:
+        from actuation import BACKENDS, Actuator
+
+        if isinstance(actuator, Actuator):
+            self.actuator = actuator
+            return
+        name = actuator or self.profile.actuator
+        if name not in BACKENDS:
+            raise ValueError(f"unknown actuator {name!r}; valid names: {', '.join(BACKENDS)}")
+        # Not make_actuator(name, ...): its own `name` parameter would swallow uinput's.
+        self.actuator = BACKENDS[name](**self.profile.actuator_kwargs(name, self.display))
+        self._owns_actuator = True
+
+    # -- gymnasium API ------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._check_open()
+        self.actuator.neutral()
+        if self._window_lost:
+            # The game may have been restarted: look for its window again, by title.
+            if self.capture is not None:
+                self.capture.close()
+                self.capture = None
+            self._open_capture()
+            self._window_lost = False
+        window = self.capture.window
+        if self.profile.focus and window is not None:
+            self._keys().focus(window.id)
+        keys = self.profile.reset.keys
+        if self.reset_keys and keys:
+            self._keys().press(keys)
+            time.sleep(self.profile.reset.settle)
+        if hasattr(self._reward, "reset"):
+            self._reward.reset()
+        self._steps = self._overruns = 0
+        self._stamps.clear()
+        self._return = 0.0
+        frame = self._grab()
+        self._reward(frame.image)  # a first frame for sources that compare frames
+        obs = self._stacker.reset(preprocess_frame(frame.image, self.size))
+        self._t_end = frame.timestamp
+        self._stamps.append(frame.timestamp)
+        return obs, self._info(frame, termination=None)
+
+    def step(self, action):
+        self._check_open()
+        if self._t_end is None:
+            raise RuntimeError("ScreenEnv.step called before reset")
+        from actuation import Controls
+        from capture import CaptureError, WindowClosedError
+
+        steer, accel, brake = validate_action(action)
+        sent_at = time.monotonic()
+        applied = self.actuator.send(Controls(steer, accel, brake))
+        late = sent_at - self._t_end
+        overrun = late > self.overrun_tolerance * self.period
+        start = sent_at if overrun else self._t_end
+        self._overruns += overrun
+        self._steps += 1
+        timing = {"late_ms": 1000 * late, "overrun": overrun, "action_in_flight":
+                  applied.as_array(), "loop_ms": 1000 * (sent_at - self._frame.timestamp)}
+        try:
+            wait = start + self.period - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+            frame = self._grab()
+        except (WindowClosedError, CaptureError) as exc:
+            # The game is gone: nothing it shows any more comes from our actions.
+            self.actuator.neutral()
+            reason = "window_closed" if isinstance(exc, WindowClosedError) else "capture_failed"
+            info = {**self._info(self._frame, termination=reason), **timing, "error": str(exc)}
+            self._t_end = None
+            self._window_lost = True
+            return self._stacker.observation(), 0.0, False, True, info
+        self._t_end = start + self.period
+        self._stamps.append(frame.timestamp)
+        obs = self._stacker.push(preprocess_frame(frame.image, self.size))
+        signal = self._reward(frame.image)
+        if not isinstance(signal, RewardSignal):
+            signal = RewardSignal(float(signal))
+        terminated, reason = bool(signal.terminated), signal.reason
+        truncated = not terminated and self.max_steps is not None and self._steps >= self.max_steps
+        if truncated:
+            reason = "time_limit"
+        if terminated or truncated:
+            self.actuator.neutral()
+        self._return += signal.reward
+        info = {**self._info(frame, termination=reason), **timing,
+                "step_ms": 1000 * (frame.timestamp - start), "reward_info": signal.info}
+        return obs, float(signal.reward), terminated, truncated, info
+
+    def render(self):
+        if self.render_mode != "rgb_array" or self._frame is None:
+            return None
+        return self._frame.image
+
+    def close(self) -> None:
+        """Neutral first, then release the actuator, the key tapper and the capture."""
+        if self._closed:
+            return
+        self._closed = True
+        errors: list[BaseException] = []
+        for release in (self._release_actuator, self._close_tapper, self._close_capture):
+            try:
+                release()
+            except Exception as exc:
+                errors.append(exc)
+        if errors:
+            raise errors[0]
+
+    # -- helpers ------------------------------------------------------------------------------
+    def _release_actuator(self) -> None:
+        actuator = self.actuator
+        if actuator is None:
+            return
+        if self._owns_actuator:
+            actuator.close()
+        else:
+            actuator.neutral()
+
+    def _close_tapper(self) -> None:
+        if self._tapper is not None:
+            self._tapper.close()
+
+    def _close_capture(self) -> None:
+        if self.capture is not None:
+            self.capture.close()
+
+    def _keys(self) -> KeyTapper:
+        if self._tapper is None:
+            self._tapper = KeyTapper(self.display)
+        return self._tapper
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError("ScreenEnv is closed")
+
+    def _grab(self) -> Any:
+        start = time.monotonic()
+        frame = self.capture.grab()
+        self._capture_ms = 1000 * (time.monotonic() - start)
+        self._frame = frame
+        return frame
+
+    @property
+    def achieved_hz(self) -> float | None:
+        """Observations per second over the last steps; None before two."""
+        if len(self._stamps) < 2 or self._stamps[-1] <= self._stamps[0]:
+            return None
+        return (len(self._stamps) - 1) / (self._stamps[-1] - self._stamps[0])
+
+    def _info(self, frame: Any, termination: str | None) -> dict[str, Any]:
+        return {
+            "steps": self._steps, "termination": termination, "overruns": self._overruns,
+            "target_hz": 1.0 / self.period, "achieved_hz": self.achieved_hz,
+            "capture_ms": self._capture_ms, "frame_time": frame.timestamp,
+            "frame_index": frame.index, "duplicate": frame.duplicate,
+            "region": str(frame.region), "return": self._return,
+        }
+
+
+class PreviousAction(gym.ObservationWrapper):
+    """Adds the action in flight to the observation: `{"frames": ..., "action": (3,)}`.
+
+    In real time the previous action is still applied while the policy decides the next one;
+    a policy that sees it can account for it (rtgym's action buffer of length 1).
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.observation_space = spaces.Dict({
+            "frames": env.observation_space,
+            "action": spaces.Box(ACTION_LOW, ACTION_HIGH, dtype=np.float32)})
+        self._action = np.zeros(3, np.float32)
+
+    def reset(self, **kwargs):
+        self._action = np.zeros(3, np.float32)
+        return super().reset(**kwargs)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._action = np.asarray(info.get("action_in_flight", action), np.float32)
+        return self.observation(obs), reward, terminated, truncated, info
+
+    def observation(self, observation):
+        return {"frames": observation, "action": self._action.copy()}
