@@ -1,0 +1,117 @@
+"""`play --source screen`: headless runs, a sim checkpoint on the screen, Ctrl-C, clear errors."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+from screen_testlib import REPO_ROOT, XConnection
+
+from pixeldrive.cli import build_parser
+from pixeldrive.play_screen import add_screen_arguments, play_screen, run_play_screen
+
+
+def play_parser() -> argparse.ArgumentParser:
+    """`play`'s own options plus the screen ones, as the play command combines them."""
+    p = argparse.ArgumentParser()
+    p.add_argument("--source", default="screen")
+    p.add_argument("--checkpoint")
+    p.add_argument("--episodes", type=int, default=1)
+    p.add_argument("--video")
+    p.add_argument("--device", default="cpu")
+    add_screen_arguments(p)
+    return p
+
+
+def test_headless_run_starts_its_own_display_and_window() -> None:
+    before = os.environ.get("DISPLAY")
+    lines: list[str] = []
+    reports = play_screen("pixeldrive", headless=True, episodes=2, max_steps=15, control_hz=20,
+                          track_seed="circle", log=lines.append)
+    assert [r.steps for r in reports] == [15, 15]
+    assert all(r.termination == "time_limit" and r.overruns == 0 for r in reports)
+    assert all(r.mean_hz == pytest.approx(20, rel=0.1) for r in reports)
+    assert all(r.loop_p99_ms is not None and r.loop_p99_ms < 50 for r in reports)
+    assert "with random through <XTestKeyboard" in lines[0]
+    assert lines[-1].startswith("episode 2: 15 steps")
+    assert os.environ.get("DISPLAY") == before, "the virtual display is gone again"
+
+
+def test_a_sim_checkpoint_drives_the_screen_unchanged(sim_window, tmp_path) -> None:
+    from pixeldrive.agents import make_agent
+    from pixeldrive.checkpoint import save_checkpoint
+    from pixeldrive.config import load_config
+
+    cfg = load_config("d3qn")
+    agent = make_agent(cfg, (4, 128, 128), cfg.env.discrete.n_actions, "cpu",
+                       np.random.default_rng(0))
+    meta = {"config": cfg.model_dump(mode="json"), "obs_shape": [4, 128, 128],
+            "n_actions": cfg.env.discrete.n_actions}
+    ckpt = save_checkpoint(tmp_path / "checkpoints", "step-0", agent.modules(),
+                           agent.optimizers(), meta)
+    lines: list[str] = []
+    reports = play_screen("pixeldrive", checkpoint=str(ckpt), title=sim_window.title,
+                          episodes=1, max_steps=6, log=lines.append)
+    assert reports[0].steps == 6 and reports[0].termination == "time_limit"
+    assert lines[0] == f"agent: d3qn from {ckpt}"
+
+
+def test_ctrl_c_stops_with_every_key_released(sim_window) -> None:
+    script = textwrap.dedent("""
+        import sys
+        import numpy as np
+        import pixeldrive.play_screen as ps
+        # full throttle, so a key is certainly down when Ctrl-C comes
+        ps._make_policy = lambda *a, **k: (lambda obs: np.array([0.0, 1.0, 0.0], np.float32))
+        ps.play_screen("pixeldrive", title=sys.argv[1], episodes=0, max_steps=100000)
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", script, sim_window.title], cwd=REPO_ROOT,
+                            env={**os.environ, "DISPLAY": sim_window.display},
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        sim_window.wait_for(lambda r: "accel" in r["keys"], timeout=20)
+        with XConnection(sim_window.display) as conn:
+            assert conn.keys_down() == {"Up"}
+            proc.send_signal(signal.SIGINT)
+            out, _ = proc.communicate(timeout=10)
+            assert conn.keys_down() == set()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, out
+    assert "interrupted after 0 complete episodes; controls released" in out
+    assert sim_window.wait_for(lambda r: r["keys"] == [])["accel"] == 0.0
+
+
+def test_command_errors_are_clear(sim_window, capsys) -> None:
+    parser = play_parser()
+    args = parser.parse_args(["--title", "no such game"])
+    assert run_play_screen(args) == 2
+    err = capsys.readouterr().err
+    assert "'no such game'" in err and sim_window.title in err
+    with pytest.raises(ValueError, match="cannot run --headless"):
+        run_play_screen(parser.parse_args(["--policy", "keyboard-passthrough", "--headless"]))
+    with pytest.raises(ValueError, match="needs --checkpoint"):
+        run_play_screen(parser.parse_args(["--policy", "checkpoint"]))
+    with pytest.raises(ValueError, match="no `launch` section"):
+        run_play_screen(parser.parse_args(["--game", "torcs", "--headless"]))
+    with pytest.raises(ValueError, match="--video records the sim"):
+        run_play_screen(parser.parse_args(["--video", "out.mp4"]))
+
+
+def test_window_command_is_registered() -> None:
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    window = sub.choices["window"]
+    text = window.format_help()
+    for option in ("--track-seed", "--camera", "--size", "--fps", "--truth-log",
+                   "--max-seconds", "--list"):
+        assert option in text
+    assert "truth log rows" in text
