@@ -70,9 +70,14 @@ def add_screen_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_play_screen(args: argparse.Namespace) -> int:
     """The `play --source screen` command; prints progress and returns the exit status."""
+    from rich.markup import escape
+
     from capture import CaptureError
 
     from .cli.common import console
+
+    def log(line: str) -> None:
+        console.print(line, markup=False, highlight=False)
 
     if getattr(args, "video", None):
         raise ValueError("--video records the sim's own view; for --source screen record the "
@@ -85,9 +90,9 @@ def run_play_screen(args: argparse.Namespace) -> int:
             args.game, checkpoint=args.checkpoint, policy=args.policy, headless=args.headless,
             episodes=args.episodes, actuator=args.actuator, device=args.device,
             control_hz=args.hz, max_steps=args.max_steps, title=args.title,
-            track_seed=track, torch_threads=args.torch_threads, log=console.print)
+            track_seed=track, torch_threads=args.torch_threads, log=log)
     except CaptureError as exc:
-        console.print(f"[red]error:[/red] {exc}")
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
         return 2
     return 0 if reports or args.episodes == 0 else 1
 
@@ -232,7 +237,7 @@ def _run(env: Any, screen: Any, act: Callable[[np.ndarray], Any], episodes: int,
                 if now - last_status >= _STATUS_EVERY:
                     last_status = now
                     hz = info["achieved_hz"]
-                    log(f"  episode {episode} step {steps}: {hz or 0:.1f} Hz (target "
+                    log(f"  episode {episode} step {steps}: {hz or 0:.1f} fps (target "
                         f"{info['target_hz']:g}), loop p50 {np.percentile(loops, 50):.1f} ms "
                         f"p99 {np.percentile(loops, 99):.1f} ms, capture "
                         f"{info['capture_ms']:.1f} ms, overruns {info['overruns']}, "
@@ -244,7 +249,7 @@ def _run(env: Any, screen: Any, act: Callable[[np.ndarray], Any], episodes: int,
             reports.append(report)
             why = f" ({info['error']})" if "error" in info else ""
             log(f"episode {episode}: {steps} steps in {report.seconds:.1f} s, return "
-                f"{total:.1f}, {report.mean_hz or 0:.1f} Hz, loop p50 {report.loop_p50_ms:.1f} "
+                f"{total:.1f}, {report.mean_hz or 0:.1f} fps, loop p50 {report.loop_p50_ms:.1f} "
                 f"ms p99 {report.loop_p99_ms:.1f} ms, overruns {report.overruns}, end: "
                 f"{report.termination}{why}")
             if report.termination in ("window_closed", "capture_failed"):

@@ -73,6 +73,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run_window(args: argparse.Namespace) -> int:
+    from rich.markup import escape
+
     from capture import CaptureError
 
     try:
@@ -88,7 +90,7 @@ def run_window(args: argparse.Namespace) -> int:
             reset_key=args.reset_key, truth_log=args.truth_log, max_seconds=args.max_seconds)
         reason = SimWindow(cfg).run()
     except CaptureError as exc:
-        console.print(f"[red]error:[/red] {exc}")
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
         return 2
     return 0 if reason in ("closed", "max_seconds", "signal") else 1
 

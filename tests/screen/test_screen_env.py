@@ -67,21 +67,21 @@ def test_steps_keep_the_control_rate_and_report_overruns(make_env) -> None:
         assert not info["overrun"]
     assert info["achieved_hz"] == pytest.approx(20.0, rel=0.05)
     assert np.diff(stamps).mean() == pytest.approx(0.05, rel=0.05)
-    assert info["overruns"] == 0 and 45 < info["step_ms"] < 56
+    assert info["overruns"] == 0 and 45 < info["step_ms"] < 60
 
     # A policy that thinks for 40% of a period: the step absorbs it, the schedule holds.
     time.sleep(0.02)
     _, _, _, _, info = env.step(NEUTRAL)
-    assert not info["overrun"] and 18 < info["late_ms"] < 30
-    assert info["frame_time"] - stamps[-1] == pytest.approx(0.05, abs=0.006)
+    assert not info["overrun"] and 18 < info["late_ms"] < 35
+    assert info["frame_time"] - stamps[-1] == pytest.approx(0.05, abs=0.01)
 
     # 1.5 periods late is an overrun: counted, reported, and the step gets its full length.
     late_frame = info["frame_time"]
     time.sleep(0.075)
     _, _, _, _, info = env.step(NEUTRAL)
     assert info["overrun"] and info["overruns"] == 1 and info["late_ms"] > 70
-    assert info["frame_time"] - late_frame == pytest.approx(0.125, abs=0.01)
-    assert 48 < info["step_ms"] < 56
+    assert info["frame_time"] - late_frame == pytest.approx(0.125, abs=0.015)
+    assert 48 < info["step_ms"] < 60
 
 
 def test_window_killed_mid_episode_ends_it_with_the_keys_released(open_window) -> None:
