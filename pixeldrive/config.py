@@ -156,6 +156,14 @@ class OptimizerConfig(_Strict):
     weight_decay: float = Field(0.0, ge=0.0)
 
 
+class DemonstrationConfig(_Strict):
+    dataset: str  # a dataset folder recorded with `pixeldrive record`
+    pretrain_updates: int = Field(2000, ge=0)  # supervised + TD steps before the first env step
+    seed_replay: bool = True  # also put the demonstrations into the replay memory
+    margin: float = Field(0.8, ge=0.0)  # the DQN family's large-margin imitation loss
+    max_episodes: int | None = Field(None, ge=1)
+
+
 class TD3Config(_Strict):
     policy_noise: float = Field(0.2, ge=0.0)
     noise_clip: float = Field(0.5, ge=0.0)
@@ -187,6 +195,7 @@ class TrainConfig(_Strict):
     clip_grad_norm: float | None = Field(10.0, gt=0.0)
     target_score: float | None = None  # stop when the 100-episode mean return reaches it
     td3: TD3Config = Field(default_factory=TD3Config)
+    demonstrations: DemonstrationConfig | None = None
     seed: int = 0
     device: str = "cpu"
     tensorboard: bool = False

@@ -70,7 +70,8 @@ def plot(run_dir: Path, summary: dict[str, Any]) -> Path:
     ax.set_ylabel("return")
     ax.set_title(f"{run_dir.name}: return per episode")
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper left")
+    if episodes:
+        ax.legend(loc="upper left")
     if evals:
         ax2 = axes[0][1]
         steps = [e["steps"] for e in evals]

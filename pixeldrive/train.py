@@ -54,6 +54,7 @@ class Counters:
     wall_time: float = 0.0  # seconds of training, summed over resumed sessions
     best_mean100: float = float("-inf")
     returns: list[float] = field(default_factory=list)  # the last 100 episode returns
+    demo_steps: int = 0  # demonstrated transitions learned from (not env steps)
     stop_reason: str | None = None
 
 
@@ -139,7 +140,38 @@ class Trainer:
                                       "continue it or choose another --run-dir")
             self.run_dir.mkdir(parents=True, exist_ok=True)
             atomic_write_text(self.run_dir / "config.yaml", dump_config(cfg))
+            if cfg.demonstrations is not None:
+                self._learn_from_demonstrations()
         self.eval_seeds = parse_seed_list(cfg.env.eval_track_seeds)
+
+    def _learn_from_demonstrations(self) -> None:
+        from .demos import (
+            action_agreement,
+            demo_memory,
+            fill_memory,
+            load_demonstrations,
+            pretrain,
+        )
+
+        cfg, d = self.cfg, self.cfg.demonstrations
+        shape = self.env.observation_space.shape
+        table = getattr(self.env, "table", None) if cfg.discrete else None
+        if cfg.discrete and table is None:
+            raise ValueError("demonstrations: a discrete agent learns from recorded controls "
+                             "only through a (steer, accel, brake) discretization")
+        demos = load_demonstrations(d.dataset, shape, table, d.max_episodes)
+        report: dict[str, Any] = {"dataset": d.dataset, "transitions": len(demos),
+                                  "agreement_before": action_agreement(self.agent, demos, table)}
+        if d.pretrain_updates:
+            memory = demo_memory(demos, shape, cfg.discrete, cfg.replay_memory.n_step,
+                                 cfg.discount_factor, cfg.seed)
+            report.update(pretrain(self.agent, memory, d.pretrain_updates,
+                                   cfg.replay_memory.sample_size, d.margin))
+            report["agreement_after"] = action_agreement(self.agent, demos, table)
+        if d.seed_replay:
+            fill_memory(self.replay, demos)
+        self.counters.demo_steps = len(demos)
+        atomic_write_text(self.run_dir / "demonstrations.json", json.dumps(report, indent=1))
 
     # -- checkpoints ------------------------------------------------------------------------
     def save(self) -> Path:
@@ -150,7 +182,7 @@ class Trainer:
             "n_actions": int(self.env.action_space.n) if self.cfg.discrete else None,
             "counters": {"steps": c.steps, "episodes": c.episodes, "updates": c.updates,
                          "wall_time": c.wall_time, "best_mean100": c.best_mean100,
-                         "returns": c.returns[-100:]},
+                         "returns": c.returns[-100:], "demo_steps": c.demo_steps},
             "agent_updates": self.agent.updates,
             "exploration": self.agent.exploration_state(),
             "rng": {"replay": self.replay._rng.bit_generator.state},
@@ -170,7 +202,8 @@ class Trainer:
         c = meta["counters"]
         self.counters = Counters(steps=c["steps"], episodes=c["episodes"],
                                  updates=c["updates"], wall_time=c["wall_time"],
-                                 best_mean100=c["best_mean100"], returns=list(c["returns"]))
+                                 best_mean100=c["best_mean100"], returns=list(c["returns"]),
+                                 demo_steps=c.get("demo_steps", 0))
         self.last_eval = meta.get("last_eval")
         self.start_training_at = self.counters.steps + self.cfg.start_training_at
         episodes, steps = self.counters.episodes, self.counters.steps

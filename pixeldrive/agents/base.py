@@ -105,6 +105,10 @@ class Agent(ABC):
         """One gradient step on a replay batch; returns scalar metrics."""
 
     @abstractmethod
+    def pretrain_update(self, batch: Batch, margin: float) -> dict[str, float]:
+        """One step on demonstrations: the RL loss plus imitation of the demonstrated action."""
+
+    @abstractmethod
     def episode_start(self) -> None:
         """Called at every reset (OU noise restarts here)."""
 

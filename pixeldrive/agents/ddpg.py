@@ -76,6 +76,7 @@ class DDPGAgent(Agent):
             s.epsilon_decay_per_step,
         )
         self.explorer = NoisyContinuousExploration(noise, schedule, ACTION_LOW, ACTION_HIGH)
+        self._bc_optimizer: torch.optim.Optimizer | None = None
 
     @torch.no_grad()
     def policy(self, obs: np.ndarray) -> np.ndarray:
@@ -109,7 +110,7 @@ class DDPGAgent(Agent):
     def _actor_q(self, f, actions: torch.Tensor) -> torch.Tensor:
         return self.ac.critic.q_from_features(f, actions)
 
-    def update(self, batch: Batch) -> dict[str, float]:
+    def update(self, batch: Batch, policy_gradient: bool = True) -> dict[str, float]:
         b = batch_tensors(batch, self.device)
         with torch.no_grad():
             y = b["rewards"] + b["discounts"] * self._target_value(b["next_obs"])
@@ -121,12 +122,31 @@ class DDPGAgent(Agent):
         metrics = {"critic_loss": critic_loss.item(), "q": q_mean, "grad_norm": grad}
         self.updates += 1
         if self._actor_due():
-            metrics["actor_loss"] = self._actor_step(b["obs"], f)
+            if policy_gradient:
+                metrics["actor_loss"] = self._actor_step(b["obs"], f)
             soft_update(self.target, self.ac, self.cfg.soft_target_update_rate or 1.0)
         return metrics
 
     def _actor_due(self) -> bool:
         return True
+
+    def pretrain_update(self, batch: Batch, margin: float) -> dict[str, float]:
+        """A critic step on the demonstrated transitions, then behaviour cloning of the actor.
+
+        The actor follows the demonstrations alone here: a policy gradient from a critic that
+        has not learned yet would pull it elsewhere. Cloning trains the actor's encoder too
+        (shared or not): the demonstrations are the supervision it lacks before any reward.
+        """
+        metrics = self.update(batch, policy_gradient=False)
+        if self._bc_optimizer is None:
+            self._bc_optimizer = make_optimizer(self.ac.actor.parameters(),
+                                                self.cfg.optimizers()["actor"])
+        obs = torch.from_numpy(np.ascontiguousarray(batch.obs)).to(self.device)
+        target = torch.from_numpy(np.ascontiguousarray(batch.actions)).float().to(self.device)
+        loss = nn.functional.mse_loss(self.ac.actor(obs), target)
+        clip_and_step(loss, self._bc_optimizer, list(self.ac.actor.parameters()),
+                      self.cfg.clip_grad_norm)
+        return {**metrics, "loss": loss.item()}
 
     def _actor_step(self, obs: torch.Tensor, critic_f) -> float:
         ac = self.ac

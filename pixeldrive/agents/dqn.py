@@ -85,6 +85,12 @@ class DQNAgent(Agent):
         return int(np.argmax(self.q_values(obs)))
 
     def update(self, batch: Batch) -> dict[str, float]:
+        return self._step(batch, margin=None)
+
+    def pretrain_update(self, batch: Batch, margin: float) -> dict[str, float]:
+        return self._step(batch, margin=margin)
+
+    def _step(self, batch: Batch, margin: float | None) -> dict[str, float]:
         b = batch_tensors(batch, self.device)
         actions = b["actions"].long().view(-1, 1)
         with torch.no_grad():
@@ -95,8 +101,13 @@ class DQNAgent(Agent):
                 best = next_target.argmax(dim=1, keepdim=True)
             next_q = next_target.gather(1, best).squeeze(1)
             y = b["rewards"] + b["discounts"] * next_q
-        q = self.online(b["obs"]).gather(1, actions).squeeze(1)
+        q_all = self.online(b["obs"])
+        q = q_all.gather(1, actions).squeeze(1)
         loss = td_loss(q, y, self.cfg.loss)
+        if margin is not None:
+            # large-margin imitation: the demonstrated action must beat every other by `margin`
+            bonus = torch.full_like(q_all, margin).scatter_(1, actions, 0.0)
+            loss = loss + ((q_all + bonus).max(dim=1).values - q).mean()
         grad = clip_and_step(
             loss, self.optimizer, list(self.online.parameters()), self.cfg.clip_grad_norm
         )

@@ -1,0 +1,152 @@
+"""Learning from demonstrations: seed the replay memory and pretrain from a recorded dataset.
+
+Two uses, selected in a training config's `demonstrations` section (both by default):
+
+* seeding: every demonstrated transition goes into the replay memory before the first env
+  step, so the first updates already see good driving;
+* pretraining: `pretrain_updates` gradient steps on the demonstrations alone before any env
+  step. The DQN family adds a large-margin loss on the demonstrated action to its TD loss
+  (as DQfD does): max_a [Q(s, a) + margin·(a ≠ a_E)] − Q(s, a_E). DDPG/TD3 train the actor
+  (its encoder included) to reproduce the demonstrated controls, and the critic on the
+  demonstrated transitions' TD targets.
+
+Demonstrated steps are counted apart from env steps (`demo_steps` in the run's counters), so
+a budget comparison can include them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .agents import Agent
+from .agents.replay import ReplayMemory
+from .data import Dataset
+
+
+@dataclass
+class Demonstrations:
+    """Transitions of a dataset as arrays the replay memory takes, actions in the agent's form."""
+
+    obs: list[np.ndarray]
+    actions: np.ndarray  # (n,) int64 indices for the DQN family, (n, 3) float32 otherwise
+    controls: np.ndarray  # (n, 3) float32: the demonstrated steer, accel, brake
+    rewards: np.ndarray
+    next_obs: list[np.ndarray]
+    terminated: np.ndarray
+    truncated: np.ndarray
+    episodes: np.ndarray  # episode index of each transition
+
+    def __len__(self) -> int:
+        return len(self.rewards)
+
+    def split(self, held_out_episodes: int) -> tuple[Demonstrations, Demonstrations]:
+        """(train, held out): the last `held_out_episodes` episodes are held out."""
+        eps = sorted(set(self.episodes.tolist()))
+        held = set(eps[len(eps) - held_out_episodes:]) if held_out_episodes else set()
+        mask = np.array([e in held for e in self.episodes])
+        return self._select(~mask), self._select(mask)
+
+    def _select(self, mask: np.ndarray) -> Demonstrations:
+        idx = np.flatnonzero(mask)
+        return Demonstrations([self.obs[i] for i in idx], self.actions[idx], self.controls[idx],
+                              self.rewards[idx],
+                              [self.next_obs[i] for i in idx], self.terminated[idx],
+                              self.truncated[idx], self.episodes[idx])
+
+
+def load_demonstrations(path: str, obs_shape: Sequence[int], action_table: np.ndarray | None,
+                        max_episodes: int | None = None) -> Demonstrations:
+    """Read a dataset for an agent with `obs_shape` observations.
+
+    `action_table` is the (n_actions, 3) controls table of a discrete agent; continuous
+    demonstrated controls are mapped to its nearest row. None for DDPG/TD3.
+    """
+    ds = Dataset(path)
+    stack = int(obs_shape[0])
+    obs, next_obs, actions, rewards, term, trunc, episodes = [], [], [], [], [], [], []
+    for k, ep in enumerate(ds.episodes()):
+        if max_episodes is not None and k >= max_episodes:
+            break
+        if tuple(ep.frames.shape[1:]) != tuple(obs_shape[1:]):
+            raise ValueError(f"demonstrations {path}: episode {ep.index} has "
+                             f"{ep.frames.shape[1:]} frames, the agent sees {tuple(obs_shape[1:])}")
+        for step in ep.transitions(stack):
+            obs.append(step.obs)
+            next_obs.append(step.next_obs)
+            actions.append(step.action)
+            rewards.append(step.reward)
+            term.append(step.terminated)
+            trunc.append(step.truncated or _cut_short(step, ep.steps))
+            episodes.append(ep.index)
+    if not rewards:
+        raise ValueError(f"demonstrations {path}: the dataset holds no transitions")
+    controls = np.asarray(actions, np.float32)
+    acts = controls
+    if action_table is not None:
+        acts = nearest_rows(action_table, controls)
+    return Demonstrations(obs, acts, controls, np.asarray(rewards, np.float32), next_obs,
+                          np.asarray(term, bool), np.asarray(trunc, bool),
+                          np.asarray(episodes, np.int64))
+
+
+def nearest_rows(table: np.ndarray, controls: np.ndarray) -> np.ndarray:
+    """Index of the row of a (n_actions, 3) controls table nearest to each control triple."""
+    d = ((controls[:, None, :] - table[None, :, :]) ** 2).sum(-1)
+    return d.argmin(axis=1).astype(np.int64)
+
+
+def _cut_short(step: Any, n: int) -> bool:
+    """A recording can stop mid-episode; its last step then ends the episode for stacking."""
+    return step.t == n - 1 and not step.terminated
+
+
+def fill_memory(memory: ReplayMemory, demos: Demonstrations) -> int:
+    for i in range(len(demos)):
+        memory.add(demos.obs[i], demos.actions[i], float(demos.rewards[i]), demos.next_obs[i],
+                   bool(demos.terminated[i]), bool(demos.truncated[i]))
+    return len(demos)
+
+
+def demo_memory(demos: Demonstrations, obs_shape: Sequence[int], discrete: bool,
+                n_step: int, gamma: float, seed: int) -> ReplayMemory:
+    memory = ReplayMemory(len(demos) + 1, tuple(obs_shape),
+                          action_shape=() if discrete else (3,),
+                          action_dtype=np.int64 if discrete else np.float32, seed=seed,
+                          n_step=n_step, gamma=gamma)
+    fill_memory(memory, demos)
+    return memory
+
+
+def pretrain(agent: Agent, memory: ReplayMemory, updates: int, batch_size: int,
+             margin: float) -> dict[str, float]:
+    """`updates` supervised + TD steps on the demonstrations; the mean of the last 100 losses."""
+    losses: list[float] = []
+    for _ in range(updates):
+        m = agent.pretrain_update(memory.sample(batch_size), margin)
+        losses.append(m["loss"])
+    return {"pretrain_updates": updates,
+            "pretrain_loss": float(np.mean(losses[-100:])) if losses else float("nan")}
+
+
+def action_agreement(agent: Agent, demos: Demonstrations, table: np.ndarray | None = None,
+                     tolerance: float = 0.25) -> dict[str, float]:
+    """How often each greedy control is within `tolerance` of the demonstrated one.
+
+    Returns the share per control (`steer`, `accel`, `brake`), their mean (`mean`) and the
+    share of steps where all three agree (`all`). A discrete agent's index is read through
+    `table`.
+    """
+    agent.train_mode(False)
+    try:
+        acts = np.stack([np.asarray(table[a] if agent.discrete else a, np.float32)
+                         for a in (agent.act(o, explore=False) for o in demos.obs)])
+    finally:
+        agent.train_mode(True)
+    close = np.abs(acts - demos.controls) <= tolerance
+    per = close.mean(axis=0)
+    return {"steer": float(per[0]), "accel": float(per[1]), "brake": float(per[2]),
+            "mean": float(per.mean()), "all": float(close.all(axis=1).mean())}

@@ -1,0 +1,73 @@
+"""Learning from demonstrations: pretraining on expert driving makes the agent act like it."""
+
+import json
+
+import numpy as np
+import pytest
+
+from pixeldrive.config import load_config
+from pixeldrive.data import record, sim_controller, writer_for_env
+from pixeldrive.demos import action_agreement, demo_memory, load_demonstrations, pretrain
+from pixeldrive.envs import RaceEnv
+from pixeldrive.envs.factory import make_env
+from pixeldrive.train import Trainer, build_agent
+
+SMALL = {"network.width": 0.25, "network.features": 64, "network.hidden": 64,
+         "env.size": 64, "env.track_seeds": "oval", "env.eval_track_seeds": "oval",
+         "replay_memory.memory_size": 4000, "replay_memory.sample_size": 32}
+
+
+@pytest.fixture(scope="module")
+def expert_dataset(tmp_path_factory):
+    path = tmp_path_factory.mktemp("demos") / "expert"
+    env = RaceEnv(track_seed="oval", size=64, start="random", max_steps=150)
+    writer = writer_for_env(path, env, source="sim")
+    record(env, sim_controller("expert", env, 0), 3, writer, seed=0)
+    return path
+
+
+@pytest.mark.parametrize("preset", ["ddqn", "td3"])
+def test_pretraining_raises_action_agreement_on_held_out_episodes(expert_dataset, preset):
+    cfg = load_config(preset, SMALL)
+    env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps)
+    agent = build_agent(cfg, env, "cpu")
+    table = getattr(env, "table", None) if cfg.discrete else None
+    demos = load_demonstrations(str(expert_dataset), env.observation_space.shape, table)
+    train, held_out = demos.split(held_out_episodes=1)
+    assert len(train) > 0 and len(held_out) > 0
+    assert not set(train.episodes.tolist()) & set(held_out.episodes.tolist())
+    before = action_agreement(agent, held_out, table)
+    memory = demo_memory(train, env.observation_space.shape, cfg.discrete, 1, 0.99, 0)
+    pretrain(agent, memory, updates=250, batch_size=32, margin=0.8)
+    after = action_agreement(agent, held_out, table)
+    assert after["mean"] > before["mean"] + 0.15, (before, after)
+    assert after["all"] >= before["all"]
+
+
+def test_discrete_demonstrations_map_to_the_nearest_action(expert_dataset):
+    cfg = load_config("dqn", SMALL)
+    env = make_env(cfg.env, True, cfg.num_max_steps)
+    demos = load_demonstrations(str(expert_dataset), env.observation_space.shape, env.table)
+    raw = load_demonstrations(str(expert_dataset), env.observation_space.shape, None)
+    assert demos.actions.dtype == np.int64
+    for i in range(0, len(demos), 37):
+        assert demos.actions[i] == env.index_of(raw.actions[i])
+    np.testing.assert_array_equal(demos.controls, raw.actions)
+
+
+def test_a_run_with_demonstrations_seeds_the_replay_and_reports(expert_dataset, tmp_path):
+    cfg = load_config("ddqn", {**SMALL, "demonstrations": {
+        "dataset": str(expert_dataset), "pretrain_updates": 20}, "total_steps": 40,
+        "start_training_at": 10, "evaluation_samples": 0, "eval_interval": 0})
+    trainer = Trainer(cfg, tmp_path / "run")
+    seeded = len(trainer.replay)
+    assert seeded == trainer.counters.demo_steps > 100
+    report = json.loads((tmp_path / "run" / "demonstrations.json").read_text())
+    assert report["transitions"] == seeded and report["pretrain_updates"] == 20
+    trainer.train()
+    assert len(trainer.replay) == seeded + 40
+
+
+def test_frames_of_another_size_are_refused(expert_dataset):
+    with pytest.raises(ValueError, match="frames"):
+        load_demonstrations(str(expert_dataset), (4, 128, 128), None)
