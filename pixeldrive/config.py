@@ -198,6 +198,7 @@ class TrainConfig(_Strict):
     demonstrations: DemonstrationConfig | None = None
     seed: int = 0
     device: str = "cpu"
+    num_threads: int | None = Field(None, ge=1, le=256)  # torch CPU threads (None: torch's own)
     tensorboard: bool = False
 
     @property

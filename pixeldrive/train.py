@@ -117,6 +117,8 @@ class Trainer:
         self.cfg, self.run_dir = cfg, Path(run_dir)
         self.progress = progress
         torch.manual_seed(cfg.seed)
+        if cfg.num_threads:
+            torch.set_num_threads(cfg.num_threads)
         self.device = cfg.device
         self.env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps)
         self.agent = build_agent(cfg, self.env, self.device)
