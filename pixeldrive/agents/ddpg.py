@@ -18,7 +18,15 @@ from torch import nn
 from models import build_actor_critic
 
 from ..config import TrainConfig
-from .base import Agent, batch_tensors, clip_and_step, make_optimizer, soft_update, td_loss
+from .base import (
+    Agent,
+    batch_tensors,
+    clip_and_step,
+    hard_update,
+    make_optimizer,
+    soft_update,
+    td_loss,
+)
 from .exploration import (
     EpsilonSchedule,
     GaussianNoise,
@@ -121,10 +129,14 @@ class DDPGAgent(Agent):
         )
         metrics = {"critic_loss": critic_loss.item(), "q": q_mean, "grad_norm": grad}
         self.updates += 1
+        tau = self.cfg.soft_target_update_rate
         if self._actor_due():
             if policy_gradient:
                 metrics["actor_loss"] = self._actor_step(b["obs"], f)
-            soft_update(self.target, self.ac, self.cfg.soft_target_update_rate or 1.0)
+            if tau is not None:
+                soft_update(self.target, self.ac, tau)
+        if tau is None and self.updates % self.cfg.target_update_interval == 0:
+            hard_update(self.target, self.ac)
         return metrics
 
     def _actor_due(self) -> bool:
