@@ -65,6 +65,8 @@ class RaceEnv(gym.Env):
             callable (truth, speed_unit) -> float.
         speed_unit: m/s that count as speed 1 in the reward.
         offroad_penalty: reward of the step that ends the episode off the road (negated).
+        stuck_penalty: reward of the step that ends the episode stuck (negated); without it,
+            standing still (reward 0) would beat any risk of leaving the road.
         offroad_grace: env steps the car may stay off the road before the episode ends.
         stuck_speed, stuck_steps: the episode ends after `stuck_steps` steps under `stuck_speed`.
         start: "grid" (s = 0, centred) or "random" (anywhere along the track, small offsets).
@@ -88,6 +90,7 @@ class RaceEnv(gym.Env):
         reward: str | RewardFn = "torcs",
         speed_unit: float = 10.0,
         offroad_penalty: float = 20.0,
+        stuck_penalty: float = 20.0,
         offroad_grace: int = 0,
         stuck_speed: float = 1.0,
         stuck_steps: int = 50,
@@ -109,6 +112,7 @@ class RaceEnv(gym.Env):
         self.camera_kind, self.render_mode, self.render_size = camera, render_mode, render_size
         self.laps, self.max_steps, self.speed_unit = laps, max_steps, speed_unit
         self.offroad_penalty, self.offroad_grace = offroad_penalty, offroad_grace
+        self.stuck_penalty = stuck_penalty
         self.stuck_speed, self.stuck_steps, self.start = stuck_speed, stuck_steps, start
         self.physics_dt, self.action_repeat = physics_dt, action_repeat
         self._reward_fn: RewardFn = (
@@ -221,6 +225,8 @@ class RaceEnv(gym.Env):
         reward = float(self._reward_fn(truth, self.speed_unit))
         if reason == "off_track":
             reward = -self.offroad_penalty
+        elif reason == "stuck":
+            reward = -self.stuck_penalty
         self._last_distance = truth.distance
         terminated = reason is not None
         truncated = not terminated and self._steps >= self.max_steps

@@ -85,12 +85,13 @@ def test_nan_actions_raise_and_out_of_range_actions_are_clipped():
     np.testing.assert_array_equal(oa, ob)
 
 
-def test_stuck_terminates_after_exactly_n_slow_steps():
-    env = RaceEnv(track_seed="oval", stuck_steps=17)
+def test_stuck_terminates_after_exactly_n_slow_steps_with_the_penalty():
+    env = RaceEnv(track_seed="oval", stuck_steps=17, stuck_penalty=7.0)
     env.reset(seed=0)
     for k in range(1, 18):
-        _, _, term, trunc, info = env.step(np.zeros(3))
+        _, r, term, trunc, info = env.step(np.zeros(3))
         assert term == (k == 17), k
+        assert r == (-7.0 if k == 17 else 0.0)
     assert info["termination"] == "stuck"
 
 
