@@ -26,6 +26,7 @@ from safetensors.torch import load_file, save_file
 from torch import nn
 
 FORMAT_VERSION = 1
+REPLACED_PREFIX = ".replaced-"  # a checkpoint being replaced by one of the same name
 
 
 class CheckpointError(RuntimeError):
@@ -113,11 +114,18 @@ def save_checkpoint(directory: Path, name: str, modules: dict[str, nn.Module],
     for child in tmp.iterdir():
         with open(child, "rb") as f:
             os.fsync(f.fileno())
+    # Replacing a checkpoint of the same name: the old one steps aside (where
+    # `resolve_checkpoint` still finds it) until the new one is in place.
+    aside = directory / f"{REPLACED_PREFIX}{name}"
     if final.exists():
-        shutil.rmtree(final)
+        if aside.exists():
+            shutil.rmtree(aside)
+        os.rename(final, aside)
     os.rename(tmp, final)
     _fsync_dir(directory)
     atomic_write_text(directory / "latest", name + "\n")
+    if aside.exists():
+        shutil.rmtree(aside)
     return final
 
 
@@ -129,10 +137,11 @@ def resolve_checkpoint(path: str | os.PathLike) -> Path:
     for base in (p, p / "checkpoints"):
         latest = base / "latest"
         if latest.exists():
-            target = base / latest.read_text().strip()
-            if (target / "meta.json").exists():
-                return target
-            raise CheckpointError(f"{latest} names {target.name}, which is missing or incomplete")
+            name = latest.read_text().strip()
+            for target in (base / name, base / f"{REPLACED_PREFIX}{name}"):
+                if (target / "meta.json").exists():
+                    return target
+            raise CheckpointError(f"{latest} names {name}, which is missing or incomplete")
     if not p.exists():
         raise CheckpointError(f"checkpoint {p} does not exist")
     raise CheckpointError(f"{p} is not a checkpoint (no meta.json) nor a run folder with "
