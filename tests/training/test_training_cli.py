@@ -1,0 +1,126 @@
+"""`pixeldrive train | eval | report` in-process, on the bar-side task and on the real sim."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from training_testlib import SOURCE, tiny_config
+
+from pixeldrive.cli import main
+from pixeldrive.envs.factory import make_env
+from pixeldrive.policy import load_agent
+from pixeldrive.train import load_run_config
+
+EVAL_KEYS = ("episodes", "mean_return", "mean_progress", "lap_completion_rate", "mean_speed",
+             "off_track_rate")
+
+
+def _no_nan(name: str):
+    raise ValueError(f"{name} is not JSON")
+
+
+def one_json_object(out: str, strict: bool) -> dict:
+    lines = [line for line in out.splitlines() if line.strip()]
+    assert len(lines) == 1, out
+    obj = json.loads(lines[0], parse_constant=_no_nan) if strict else json.loads(lines[0])
+    assert isinstance(obj, dict)
+    for key in EVAL_KEYS:
+        assert isinstance(obj[key], int | float) and math.isfinite(obj[key]), (key, obj[key])
+    return obj
+
+
+@pytest.fixture
+def config_file(tmp_path: Path) -> Path:
+    path = tmp_path / "bar.yaml"
+    path.write_text(yaml.safe_dump(tiny_config("d3qn", start_training_at=40,
+                                               evaluation_samples=1)))
+    return path
+
+
+@pytest.mark.timeout(240)
+def test_train_eval_report_on_a_gym_source(tmp_path: Path, config_file: Path, capsys) -> None:
+    run = tmp_path / "run"
+    assert main(["train", "--config", str(config_file), "--run-dir", str(run), "--steps", "120",
+                 "--set", "replay_memory.memory_size=500", "--seed", "3"]) == 0
+    cfg = load_run_config(run)
+    assert (cfg.total_steps, cfg.replay_memory.memory_size, cfg.seed) == (120, 500, 3)
+    assert cfg.env.source == SOURCE and cfg.algorithm == "d3qn"
+    assert (run / "checkpoints" / "step-000000120" / "meta.json").exists()
+    capsys.readouterr()
+
+    # a second train into the same folder refuses; --resume continues it with a new budget
+    assert main(["train", "--config", str(config_file), "--run-dir", str(run)]) == 2
+    assert "already holds a run" in capsys.readouterr().err
+    assert main(["train", "--resume", str(run), "--set", "seed=4"]) == 2
+    assert main(["train", "--resume", str(run), "--steps", "160"]) == 0
+    episodes = [json.loads(line) for line in (run / "episodes.jsonl").read_text().splitlines()]
+    assert [e["episode"] for e in episodes] == list(range(8))
+    assert (run / "checkpoints" / "step-000000160").exists()
+    capsys.readouterr()
+
+    assert main(["eval", "--checkpoint", str(run), "--json", "--episodes", "3"]) == 0
+    result = one_json_object(capsys.readouterr().out, strict=False)
+    assert result["episodes"] == 3 and len(result["per_episode"]) == 3
+    assert result["checkpoint"].endswith("step-000000160")
+    # the same greedy episodes, driven here from the loaded checkpoint, score the same
+    cfg, agent, _ = load_agent(str(run))
+    env = make_env(cfg.env, True, cfg.num_max_steps, evaluation=True)
+    returns = []
+    for i in range(3):
+        obs, _ = env.reset(seed=i)
+        total, done = 0.0, False
+        while not done:
+            obs, r, term, trunc, _ = env.step(agent.act(obs, explore=False))
+            total, done = total + r, term or trunc
+        returns.append(total)
+    assert result["mean_return"] == pytest.approx(np.mean(returns))
+    assert [e["return"] for e in result["per_episode"]] == pytest.approx(returns)
+
+    for name in ("report.json", "report.png"):
+        (run / name).unlink()
+    assert main(["report", str(run)]) == 0
+    report = json.loads((run / "report.json").read_text())
+    assert report["episodes"] == 8 and report["steps"] == 160
+    assert (run / "report.png").stat().st_size > 1000
+    assert main(["report", str(tmp_path / "not-a-run")]) == 2
+
+
+@pytest.mark.timeout(300)
+def test_sim_smoke_run_end_to_end(tmp_path: Path, capsys) -> None:
+    run = tmp_path / "sim-run"
+    sets = {"env.track_seeds": "oval", "env.eval_track_seeds": "oval", "network.width": 0.25,
+            "network.features": 64, "replay_memory.memory_size": 1000,
+            "start_training_at": 100, "training_interval": 2, "num_max_steps": 100,
+            "eval_interval": 0, "evaluation_samples": 1, "snapshot_interval": 2}
+    argv = ["train", "--config", "dqn", "--source", "sim", "--run-dir", str(run),
+            "--steps", "300"]
+    for key, value in sets.items():
+        argv += ["--set", f"{key}={value}"]
+    assert main(argv) == 0
+    cfg = load_run_config(run)
+    assert cfg.env.source == "sim" and cfg.env.size == 128 and cfg.env.track_seeds == "oval"
+
+    episodes = [json.loads(line) for line in (run / "episodes.jsonl").read_text().splitlines()]
+    assert episodes and all(e["track_seed"] == "oval" for e in episodes)
+    assert all(e["episode_steps"] <= 100 and e["termination"] for e in episodes)
+    assert all(0.0 <= e["progress"] < 5.0 for e in episodes)
+    assert episodes[-1]["steps"] <= 300
+    evals = [json.loads(line) for line in (run / "evals.jsonl").read_text().splitlines()]
+    assert [e["steps"] for e in evals] == [300]
+    assert evals[0]["per_episode"][0]["track_seed"] == "oval"
+    report = json.loads((run / "report.json").read_text())
+    assert report["episodes"] == len(episodes)
+    capsys.readouterr()
+
+    assert main(["eval", "--checkpoint", str(run), "--json", "--episodes", "1"]) == 0
+    result = one_json_object(capsys.readouterr().out, strict=True)
+    assert result["episodes"] == 1
+    assert 0.0 <= result["lap_completion_rate"] <= 1.0
+    assert 0.0 <= result["off_track_rate"] <= 1.0
+    assert result["mean_speed"] >= 0.0 and result["mean_progress"] >= 0.0
+    assert math.isfinite(result["speed_vs_expert"])
