@@ -20,7 +20,10 @@ class CarParams:
     mass: float = 1000.0  # kg
     wheelbase: float = 2.6  # m
     cg_to_rear: float = 1.3  # m, rear axle to centre of gravity
-    max_steer: float = 0.40  # rad at the front wheels
+    max_steer: float = 0.40  # rad at the front wheels, at standstill
+    # the steering range narrows with speed, as in most driving games (full lock at 15 m/s is
+    # half the standstill angle), so one step of full steer at speed is not an instant spin
+    steer_speed_ref: float = 15.0  # m/s
     engine_power: float = 150_000.0  # W
     max_drive_force: float = 8_000.0  # N, traction limit at low speed
     max_brake_force: float = 11_000.0  # N
@@ -30,6 +33,10 @@ class CarParams:
     offroad_grip: float = 0.55
     offroad_rolling: float = 2_500.0  # N: grass slows the car hard
     slide_scrub: float = 0.35  # share of the unmet lateral force that scrubs speed
+
+    def steer_limit(self, speed: float) -> float:
+        """Front-wheel angle (rad) that steer = ±1 gives at `speed` m/s."""
+        return self.max_steer / (1.0 + speed / self.steer_speed_ref)
 
     @property
     def top_speed(self) -> float:
@@ -67,8 +74,8 @@ def step_car(
     p: CarParams,
 ) -> None:
     """Advance `car` in place by `dt` seconds under normalised controls."""
-    delta = steer * p.max_steer
     v = car.speed
+    delta = steer * p.steer_limit(v)
     grip = p.grip if on_road else p.offroad_grip
 
     # longitudinal forces: power-limited engine, brakes, drag and rolling resistance

@@ -42,6 +42,6 @@ def test_car_understeers_when_too_fast_for_a_corner():
     fast = RaceSim(tr, p)
     fast.reset(speed=40.0)
     for _ in range(20):
-        fast.step(0.55, 1.0, 0.0)  # steering for R=100 m, far above the grip limit at 40 m/s
+        fast.step(0.3, 1.0, 0.0)  # more than this R = 100 m circle needs, above the grip limit
     assert fast.car.sliding
-    assert abs(fast.track_pos) > 1.0  # ran wide, off the road
+    assert fast.track_pos < -1.0  # ran wide (outwards, to the right of a left-hand circle)
