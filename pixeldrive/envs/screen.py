@@ -223,10 +223,18 @@ class ScreenEnv(gym.Env):
         self._owns_actuator = True
 
     # -- gymnasium API ------------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
+        from capture import WindowClosedError
+
         self._check_open()
         self.actuator.neutral()
+        if not self._window_lost and self.capture.window is not None:
+            try:
+                self.capture.refresh_window()
+            except WindowClosedError:
+                self._window_lost = True  # closed between episodes
         if self._window_lost:
             # The game may have been restarted: look for its window again, by title.
             if self.capture is not None:
@@ -253,7 +261,7 @@ class ScreenEnv(gym.Env):
         self._stamps.append(frame.timestamp)
         return obs, self._info(frame, termination=None)
 
-    def step(self, action):
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         self._check_open()
         if self._t_end is None:
             raise RuntimeError("ScreenEnv.step called before reset")
@@ -300,7 +308,7 @@ class ScreenEnv(gym.Env):
                 "step_ms": 1000 * (frame.timestamp - start), "reward_info": signal.info}
         return obs, float(signal.reward), terminated, truncated, info
 
-    def render(self):
+    def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array" or self._frame is None:
             return None
         return self._frame.image
@@ -311,9 +319,12 @@ class ScreenEnv(gym.Env):
             return
         self._closed = True
         errors: list[BaseException] = []
-        for release in (self._release_actuator, self._close_tapper, self._close_capture):
+        for release in (self._release_actuator, self._tapper, self.capture):
             try:
-                release()
+                if callable(release):
+                    release()
+                elif release is not None:
+                    release.close()
             except Exception as exc:
                 errors.append(exc)
         if errors:
@@ -328,14 +339,6 @@ class ScreenEnv(gym.Env):
             actuator.close()
         else:
             actuator.neutral()
-
-    def _close_tapper(self) -> None:
-        if self._tapper is not None:
-            self._tapper.close()
-
-    def _close_capture(self) -> None:
-        if self.capture is not None:
-            self.capture.close()
 
     def _keys(self) -> KeyTapper:
         if self._tapper is None:
@@ -384,14 +387,14 @@ class PreviousAction(gym.ObservationWrapper):
             "action": spaces.Box(ACTION_LOW, ACTION_HIGH, dtype=np.float32)})
         self._action = np.zeros(3, np.float32)
 
-    def reset(self, **kwargs):
+    def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         self._action = np.zeros(3, np.float32)
         return super().reset(**kwargs)
 
-    def step(self, action):
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict]:
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._action = np.asarray(info.get("action_in_flight", action), np.float32)
         return self.observation(obs), reward, terminated, truncated, info
 
-    def observation(self, observation):
+    def observation(self, observation: np.ndarray) -> dict[str, np.ndarray]:
         return {"frames": observation, "action": self._action.copy()}

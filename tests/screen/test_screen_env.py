@@ -84,7 +84,8 @@ def test_steps_keep_the_control_rate_and_report_overruns(make_env) -> None:
     assert 48 < info["step_ms"] < 60
 
 
-def test_window_killed_mid_episode_ends_it_with_the_keys_released(open_window) -> None:
+def test_window_killed_mid_episode_ends_it_with_the_keys_released(open_window,
+                                                                  sim_window) -> None:
     window = open_window("--size", "200x150")
     env = gym.make("pixeldrive/Screen-v0", title=window.title)
     try:
@@ -100,8 +101,18 @@ def test_window_killed_mid_episode_ends_it_with_the_keys_released(open_window) -
             assert window.title in info["error"] and "closed" in info["error"]
             assert env.unwrapped.actuator.last_applied.is_neutral
             assert conn.keys_down() == set()
-        with pytest.raises(WindowNotFoundError, match="Windows that exist"):
+        with pytest.raises(WindowNotFoundError, match="Windows that exist") as err:
             env.reset()
+        assert repr(sim_window.title) in str(err.value)
+        # the game started again under the same title: the next reset finds it
+        again = SimWindowProcess(window.display, window.title, window.log.with_name("again"))
+        try:
+            obs, info = env.reset()
+            assert obs in env.observation_space and info["region"] == "0,0,640,480"
+            env.step(ACCEL)
+            assert again.wait_for(lambda r: "accel" in r["keys"])
+        finally:
+            again.close()
     finally:
         env.close()
     assert env.unwrapped.actuator.closed

@@ -71,11 +71,13 @@ def test_ctrl_c_stops_with_every_key_released(sim_window) -> None:
         ps._make_policy = lambda *a, **k: (lambda obs: np.array([0.0, 1.0, 0.0], np.float32))
         ps.play_screen("pixeldrive", title=sys.argv[1], episodes=0, max_steps=100000)
     """)
+    resets = sim_window.last()["resets"]
     proc = subprocess.Popen([sys.executable, "-c", script, sim_window.title], cwd=REPO_ROOT,
                             env={**os.environ, "DISPLAY": sim_window.display},
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        sim_window.wait_for(lambda r: "accel" in r["keys"], timeout=20)
+        # after the run's own reset, so no row left from an earlier test can pass for it
+        sim_window.wait_for(lambda r: r["resets"] > resets and "accel" in r["keys"], timeout=20)
         with XConnection(sim_window.display) as conn:
             assert conn.keys_down() == {"Up"}
             proc.send_signal(signal.SIGINT)
