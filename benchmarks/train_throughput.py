@@ -1,0 +1,424 @@
+"""Env steps per second while training DQN on pixeldrive/Race-v0: pixeldrive's `Trainer`
+against stable-baselines3's `DQN("CnnPolicy")`, one after the other in one run, with the
+compute floor of the network and a profile of where the rest of our time goes.
+
+Both sides train the same network: the 4x128x128 Mnih encoder of `models.MnihEncoder`
+(conv 32@16x16/4, 64@7x7/2, 64@3x3/1, linear 6400->512, ReLUs) and a linear head to the
+1053 discrete controls. SB3's own `NatureCNN` is 8x8/4, 4x4/2, 3x3/1 and would do less
+work, so SB3 gets a `features_extractor_class` that *is* our `MnihEncoder` (with SB3's image
+normalisation turned off, since the encoder divides by 255 itself), and `net_arch=[]`, so its
+Q head is the same single linear layer. Everything else is matched as far as SB3 allows:
+
+* the same env: `RaceEnv` with the same arguments, wrapped in `Discretize1053` for SB3 and
+  in the identical 13x9x9 `DiscretizeControls` by pixeldrive's `make_env`;
+* replay of `--buffer` transitions, batch 32, one gradient step every 4 env steps after
+  `--learning-starts` steps, Adam at 1e-4, Huber loss, gradient norm clipped at 10,
+  gamma 0.99, plain (not double) DQN;
+* epsilon from 1.0 to 0.05, linear over the first `--explore-steps` env steps (SB3's
+  `exploration_fraction` is set so the two schedules coincide); random actions need no
+  forward pass on either side;
+* target network: ours copies every 1000 updates, SB3 every 4000 env steps: the same
+  period, and neither copies within the default run;
+* the same torch thread count (`--threads`, process-wide).
+
+Differences that remain: SB3 stores obs and next_obs whole (pixeldrive stores each frame
+once and rebuilds stacks when sampling), wraps the env in `Monitor` and `DummyVecEnv`, and
+its replay batches are float-cast by its preprocessing instead of inside the encoder.
+
+Figures, for the `--steps` env steps after the learning start (the warm-up is not timed):
+
+* env steps/s of each side;
+* time per update: ours is `ReplayMemory.sample` + `DQNAgent.update` (the update includes
+  the batch's numpy->torch conversion), SB3's is one `DQN.train` call (its sampling
+  included);
+* the compute floor: forward + backward + Adam step of the same network on a ready batch
+  of 32 (and, as a second floor, the same plus the target network's no-grad forward on the
+  next observations, which every DQN update needs);
+* a cProfile of our loop over `--profile-steps` steps after a learning start, in a run of
+  its own (profiling slows Python code, so it is never the timed run).
+
+    python benchmarks/train_throughput.py [--steps 2000] [--learning-starts 500] [--rounds 1]
+        [--profile-steps 400] [--threads 1] [--out PATH]
+
+stable-baselines3 comes with the ``peers`` extra: ``pip install -e ".[peers]"``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import json
+import os
+import platform
+import pstats
+import statistics
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import stable_baselines3
+import torch
+from stable_baselines3 import DQN
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+
+import pixeldrive
+from models import MnihEncoder, build_q_network
+from pixeldrive.config import TrainConfig, load_config
+from pixeldrive.envs.factory import make_env
+from pixeldrive.envs.wrappers import Discretize1053
+from pixeldrive.train import Trainer
+
+TARGET_UPDATE_VS_FLOOR = 1.2
+TARGET_STEPS_VS_SB3 = 1.3
+BATCH = 32
+TRAIN_EVERY = 4
+TRACK_SEED = 0
+
+
+def load() -> dict[str, float]:
+    one, five, fifteen = os.getloadavg()
+    return {"1min": one, "5min": five, "15min": fifteen}
+
+
+def config(args: argparse.Namespace, total_steps: int) -> TrainConfig:
+    return load_config("dqn", {
+        "env.track_seeds": TRACK_SEED, "env.eval_track_seeds": TRACK_SEED,
+        # SB3 trains once more than `learning_starts` steps are done: the first update of
+        # both sides then comes at the same step
+        "total_steps": total_steps, "start_training_at": args.learning_starts + 1,
+        "training_interval": TRAIN_EVERY, "replay_memory.memory_size": args.buffer,
+        "replay_memory.sample_size": BATCH, "target_update_interval": 1000,
+        "evaluation_samples": 0, "eval_interval": 0, "snapshot_interval": 10**9,
+        "strategy.epsilon": 1.0, "strategy.min_epsilon": 0.05,
+        "strategy.epsilon_decay": 0.95 / args.explore_steps, "seed": 0,
+        "optimizer.learning_rate": 1e-4, "loss": "huber", "clip_grad_norm": 10.0,
+        "discount_factor": 0.99,
+    })
+
+
+class Timed:
+    """Wraps a callable and keeps the wall time of every call made while `on`."""
+
+    def __init__(self, fn: Callable) -> None:
+        self.fn, self.times, self.on = fn, [], False
+
+    def __call__(self, *a, **kw):
+        if not self.on:
+            return self.fn(*a, **kw)
+        t = time.perf_counter()
+        out = self.fn(*a, **kw)
+        self.times.append(time.perf_counter() - t)
+        return out
+
+
+def ms(times: list[float]) -> dict[str, float]:
+    return {"mean_ms": 1e3 * statistics.fmean(times), "median_ms": 1e3 * statistics.median(times),
+            "calls": len(times)}
+
+
+# -- the compute floor --------------------------------------------------------------------
+
+def floor(repeats: int) -> dict[str, Any]:
+    torch.manual_seed(0)
+    net = build_q_network((4, 128, 128), 1053)
+    target = build_q_network((4, 128, 128), 1053).requires_grad_(False)
+    opt = torch.optim.Adam(net.parameters(), lr=1e-4)
+    obs = torch.randint(0, 256, (BATCH, 4, 128, 128), dtype=torch.uint8)
+    next_obs = torch.randint(0, 256, (BATCH, 4, 128, 128), dtype=torch.uint8)
+
+    def train_step() -> None:
+        opt.zero_grad(set_to_none=True)
+        net(obs).mean().backward()
+        opt.step()
+
+    def dqn_step() -> None:
+        with torch.no_grad():
+            target(next_obs)
+        train_step()
+
+    out = {}
+    for name, step in (("forward_backward_adam", train_step),
+                       ("plus_target_forward", dqn_step)):
+        for _ in range(3):
+            step()
+        times = []
+        for _ in range(repeats):
+            t = time.perf_counter()
+            step()
+            times.append(time.perf_counter() - t)
+        out[name] = ms(times)
+    return out
+
+
+# -- pixeldrive ---------------------------------------------------------------------------
+
+def run_ours(args: argparse.Namespace, steps: int, profile: bool = False) -> dict[str, Any]:
+    total = args.learning_starts + steps
+    with tempfile.TemporaryDirectory() as tmp:
+        trainer = Trainer(config(args, total), Path(tmp) / "run")
+        agent, replay = trainer.agent, trainer.replay
+        update, sample = Timed(agent.update), Timed(replay.sample)
+        agent.update, replay.sample = update, sample
+        marks: dict[int, float] = {}
+        profiler = cProfile.Profile() if profile else None
+        observe = agent.observe_step
+
+        def observe_step(ended: bool) -> None:
+            observe(ended)
+            n = trainer.counters.steps
+            if n == args.learning_starts:
+                marks[n] = time.perf_counter()
+                update.on = sample.on = True
+                if profiler:
+                    profiler.enable()
+            elif n == total:
+                if profiler:
+                    profiler.disable()
+                marks[n] = time.perf_counter()
+                update.on = sample.on = False
+
+        agent.observe_step = observe_step
+        result = trainer.train()
+    assert result["steps"] == total, result
+    wall = marks[total] - marks[args.learning_starts]
+    out: dict[str, Any] = {
+        "env_steps": steps, "seconds": wall, "steps_per_s": steps / wall,
+        "updates": len(update.times), "update": ms(update.times), "sample": ms(sample.times),
+        "update_plus_sample_mean_ms": 1e3 * (statistics.fmean(update.times)
+                                             + statistics.fmean(sample.times)),
+        "episodes": result["episodes"],
+    }
+    if profiler:
+        out["profile"] = summarize_profile(profiler, wall, args.top)
+    return out
+
+
+BUCKETS = {  # (file suffix, function name): where the time goes
+    "env.step (sim physics + render)": [("envs/race.py", "step")],
+    "agent.act (greedy forward, batch 1)": [("agents/dqn.py", "act")],
+    "replay.add": [("agents/replay.py", "add")],
+    "replay.sample": [("agents/replay.py", "sample")],
+    "agent.update (all of it)": [("agents/dqn.py", "update")],
+    "  backward": [("torch/_tensor.py", "backward")],
+    "  optimizer step": [("torch/optim/adam.py", "step")],
+    "  clip_grad_norm_": [("nn/utils/clip_grad.py", "clip_grad_norm_")],
+    "  batch_tensors (numpy -> torch)": [("agents/base.py", "batch_tensors")],
+    "QNetwork.forward (update's two + act's)": [("models/networks.py", "forward")],
+}
+
+TOP_LEVEL = ("env.step (sim physics + render)", "agent.act (greedy forward, batch 1)",
+             "replay.add", "replay.sample", "agent.update (all of it)")
+
+
+def summarize_profile(profiler: cProfile.Profile, wall: float, top: int) -> dict[str, Any]:
+    stats = pstats.Stats(profiler)
+    total = stats.total_tt
+    raw = stats.stats  # (file, line, name) -> (cc, nc, tt, ct, callers)
+    buckets = {}
+    for label, keys in BUCKETS.items():
+        ct = sum(v[3] for (f, _, name), v in raw.items()
+                 for suffix, fn in keys if f.endswith(suffix) and name == fn)
+        buckets[label] = {"seconds": ct, "share": ct / total if total else 0.0}
+    outer = sum(b["seconds"] for label, b in buckets.items() if label in TOP_LEVEL)
+    buckets["everything else (loop, wrappers, logging)"] = {
+        "seconds": total - outer, "share": (total - outer) / total if total else 0.0}
+    rows = sorted(raw.items(), key=lambda kv: kv[1][2], reverse=True)[:top]
+    top_items = [{"function": f"{Path(f).name}:{line}({name})", "calls": v[1],
+                  "tottime_s": v[2], "cumtime_s": v[3]} for (f, line, name), v in rows]
+    return {"profiled_seconds": total, "wall_seconds_with_profiler": wall,
+            "buckets": buckets, "top_by_tottime": top_items}
+
+
+# -- stable-baselines3 --------------------------------------------------------------------
+
+class MnihExtractor(BaseFeaturesExtractor):
+    """pixeldrive's MnihEncoder as an SB3 features extractor: the same layers, the same work."""
+
+    def __init__(self, observation_space: gym.spaces.Box, features_dim: int = 512) -> None:
+        super().__init__(observation_space, features_dim)
+        c, h, _ = observation_space.shape
+        self.encoder = MnihEncoder(c, h, width=1.0, features=features_dim)
+
+    def forward(self, observations: torch.Tensor) -> torch.Tensor:
+        return self.encoder(observations)
+
+
+class StepClock(BaseCallback):
+    def __init__(self, start: int, end: int) -> None:
+        super().__init__()
+        self.start, self.end, self.marks = start, end, {}
+        self.timed: Timed | None = None
+
+    def _on_step(self) -> bool:
+        n = self.num_timesteps
+        if n in (self.start, self.end):
+            self.marks[n] = time.perf_counter()
+            if self.timed:
+                self.timed.on = n == self.start
+        return True
+
+
+def run_sb3(args: argparse.Namespace, steps: int) -> dict[str, Any]:
+    total = args.learning_starts + steps
+    cfg = config(args, total)
+    env = Discretize1053(make_env(cfg.env, discrete=False, max_steps=cfg.num_max_steps))
+    model = DQN(
+        "CnnPolicy", env, learning_rate=1e-4, buffer_size=args.buffer,
+        learning_starts=args.learning_starts, batch_size=BATCH, gamma=0.99,
+        train_freq=(TRAIN_EVERY, "step"), gradient_steps=1,
+        target_update_interval=1000 * TRAIN_EVERY, exploration_initial_eps=1.0,
+        exploration_final_eps=0.05, exploration_fraction=args.explore_steps / total,
+        max_grad_norm=10.0, optimize_memory_usage=False, seed=0, device="cpu", verbose=0,
+        policy_kwargs={"features_extractor_class": MnihExtractor,
+                       "features_extractor_kwargs": {"features_dim": 512},
+                       "net_arch": [], "normalize_images": False})
+    train = Timed(model.train)
+    model.train = train
+    clock = StepClock(args.learning_starts, total)
+    clock.timed = train
+    model.learn(total_timesteps=total, callback=clock)
+    env.close()
+    wall = clock.marks[total] - clock.marks[args.learning_starts]
+    ours_params = sum(p.numel() for p in build_q_network((4, 128, 128), 1053).parameters())
+    sb3_params = sum(p.numel() for p in model.q_net.parameters())
+    assert sb3_params == ours_params, (sb3_params, ours_params)
+    return {"env_steps": steps, "seconds": wall, "steps_per_s": steps / wall,
+            "updates": len(train.times), "train_call": ms(train.times),
+            "q_net_parameters": sb3_params}
+
+
+# -- main ---------------------------------------------------------------------------------
+
+def combine(runs: list[dict[str, Any]], key: str) -> dict[str, Any]:
+    """Runs of one side pooled: env steps over seconds, and the mean time per update call."""
+    steps = sum(r["env_steps"] for r in runs)
+    seconds = sum(r["seconds"] for r in runs)
+    calls = sum(r[key]["calls"] for r in runs)
+    mean = sum(r[key]["mean_ms"] * r[key]["calls"] for r in runs) / calls
+    return {"env_steps": steps, "seconds": seconds, "steps_per_s": steps / seconds,
+            "updates": calls, f"{key}_mean_ms": mean, "runs": runs}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--steps", type=int, default=2000, help="timed env steps per side and round")
+    ap.add_argument("--learning-starts", type=int, default=500)
+    ap.add_argument("--rounds", type=int, default=1,
+                    help="rounds of one run per side; the order alternates (ours, SB3, SB3, "
+                    "ours, ...) so that a change in machine load falls on both sides")
+    ap.add_argument("--explore-steps", type=int, default=1000,
+                    help="env steps over which epsilon falls from 1.0 to 0.05")
+    ap.add_argument("--buffer", type=int, default=5000, help="replay capacity, both sides")
+    ap.add_argument("--profile-steps", type=int, default=400,
+                    help="env steps profiled after a learning start (0: no profile)")
+    ap.add_argument("--floor-repeats", type=int, default=10,
+                    help="timed steps per floor measurement (one before every run, one at the "
+                    "end)")
+    ap.add_argument("--threads", type=int, default=1,
+                    help="torch CPU threads for everything (0: torch's default)")
+    ap.add_argument("--top", type=int, default=15, help="profile rows to print")
+    ap.add_argument("--out", default="benchmarks/results/train_throughput.json")
+    args = ap.parse_args()
+    if args.threads:
+        torch.set_num_threads(args.threads)
+
+    results: dict[str, Any] = {
+        "benchmark": "train_throughput",
+        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
+                    "platform": platform.platform(), "torch": torch.__version__,
+                    "torch_threads": torch.get_num_threads(),
+                    "stable_baselines3": stable_baselines3.__version__,
+                    "pixeldrive": pixeldrive.__version__},
+        "load_average_before": load(),
+        "config": {"env": "pixeldrive/Race-v0, 4x128x128 gray, track seed 0, Discretize1053",
+                   "network": "MnihEncoder(4, 128, width 1, 512 features) + Linear(512, 1053)",
+                   "batch": BATCH, "train_every": TRAIN_EVERY, "buffer": args.buffer,
+                   "learning_starts": args.learning_starts, "timed_steps": args.steps,
+                   "rounds": args.rounds, "explore_steps": args.explore_steps,
+                   "profile_steps": args.profile_steps},
+    }
+    print(f"load average {results['load_average_before']}, torch threads "
+          f"{torch.get_num_threads()}")
+
+    floors: list[dict[str, Any]] = []
+
+    def measure_floor() -> None:
+        floors.append(floor(args.floor_repeats))
+        f = floors[-1]
+        print(f"  floor: forward+backward+Adam {f['forward_backward_adam']['median_ms']:.1f} ms,"
+              f" plus target forward {f['plus_target_forward']['median_ms']:.1f} ms (batch 32)")
+
+    runs: dict[str, list[dict[str, Any]]] = {"pixeldrive": [], "sb3": []}
+    for r in range(args.rounds):
+        order = ("pixeldrive", "sb3") if r % 2 == 0 else ("sb3", "pixeldrive")
+        for side in order:
+            measure_floor()
+            if side == "pixeldrive":
+                run = run_ours(args, args.steps)
+                print(f"round {r + 1} pixeldrive Trainer: {run['steps_per_s']:.2f} env steps/s,"
+                      f" {run['updates']} updates, update {run['update']['mean_ms']:.1f} ms + "
+                      f"sample {run['sample']['mean_ms']:.2f} ms")
+            else:
+                run = run_sb3(args, args.steps)
+                print(f"round {r + 1} SB3 DQN:            {run['steps_per_s']:.2f} env steps/s,"
+                      f" {run['updates']} updates, train() {run['train_call']['mean_ms']:.1f} ms")
+            run["load_average_after"] = load()
+            runs[side].append(run)
+    measure_floor()
+
+    for run in runs["pixeldrive"]:
+        run["update_and_sample"] = {"mean_ms": run["update_plus_sample_mean_ms"],
+                                    "calls": run["updates"]}
+    ours = results["pixeldrive"] = combine(runs["pixeldrive"], "update_and_sample")
+    sb3 = results["sb3"] = combine(runs["sb3"], "train_call")
+    fb = statistics.fmean(f["forward_backward_adam"]["mean_ms"] for f in floors)
+    fbt = statistics.fmean(f["plus_target_forward"]["mean_ms"] for f in floors)
+    results["floor"] = {"forward_backward_adam_mean_ms": fb, "plus_target_forward_mean_ms": fbt,
+                        "measurements": floors}
+    per_update = ours["update_and_sample_mean_ms"]
+    ratios = {
+        "ours_update_vs_forward_backward_adam": per_update / fb,
+        "ours_update_vs_plus_target_forward": per_update / fbt,
+        "sb3_train_vs_plus_target_forward": sb3["train_call_mean_ms"] / fbt,
+        "ours_update_vs_sb3_train": per_update / sb3["train_call_mean_ms"],
+        "ours_steps_per_s_vs_sb3": ours["steps_per_s"] / sb3["steps_per_s"],
+    }
+    results["ratios"] = ratios
+    results["targets"] = {
+        "update_vs_floor": TARGET_UPDATE_VS_FLOOR, "steps_per_s_vs_sb3": TARGET_STEPS_VS_SB3,
+        "update_vs_floor_met": ratios["ours_update_vs_forward_backward_adam"]
+        <= TARGET_UPDATE_VS_FLOOR,
+        "steps_per_s_vs_sb3_met": ratios["ours_steps_per_s_vs_sb3"] >= TARGET_STEPS_VS_SB3,
+    }
+    print(f"pixeldrive: {ours['steps_per_s']:.2f} env steps/s, {per_update:.1f} ms per update "
+          f"(sample + update); SB3: {sb3['steps_per_s']:.2f} env steps/s, "
+          f"{sb3['train_call_mean_ms']:.1f} ms per train(); floor {fb:.1f} ms "
+          f"(+ target forward {fbt:.1f} ms)")
+    for k, v in ratios.items():
+        print(f"  {k:40s} {v:6.3f}")
+
+    if args.profile_steps:
+        prof = run_ours(args, args.profile_steps, profile=True)["profile"]
+        results["profile"] = prof
+        print(f"profile of our loop over {args.profile_steps} steps after the learning start "
+              f"({prof['profiled_seconds']:.1f} s profiled):")
+        for label, b in prof["buckets"].items():
+            print(f"  {label:40s} {b['seconds']:7.2f} s  {100 * b['share']:5.1f} %")
+        print("  top functions by own time:")
+        for row in prof["top_by_tottime"]:
+            print(f"    {row['tottime_s']:7.2f} s  {row['calls']:7d} calls  {row['function']}")
+
+    results["load_average_after"] = load()
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(results, indent=2) + "\n")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
