@@ -24,23 +24,11 @@ from typing import IO, Any
 import numpy as np
 
 from .sim import CAMERAS, Camera, CameraSpec, RaceSim, get_scene
-from .sim.car import CarParams, CarState, step_car
 
 DEFAULT_TITLE = "pixeldrive"
 # Catching up after a stall is capped: beyond this many physics steps the sim time slips
 # instead, so a long pause (a debugger, a swapped-out process) does not replay as a jump.
 _MAX_CATCH_UP = 10
-
-
-def _left_sign() -> float:
-    """The car model's steering value that turns left (counter-clockwise, heading growing).
-
-    Controls say -1 is full left; keys mean what they say, so the window maps Left to whichever
-    sign the car model turns left with instead of trusting the sign of its input.
-    """
-    car = CarState(speed=10.0)
-    step_car(car, 1.0, 0.0, 0.0, 0.02, True, CarParams())
-    return 1.0 if car.heading > 0 else -1.0
 
 
 @dataclass
@@ -106,7 +94,6 @@ class SimWindow:
         self.camera = Camera(CameraSpec.preset(cfg.camera), w, h, channels=3)
         self.camera.set_texture(scene.texture, scene.rgb_pyramid)
         self._frame = np.empty((h, w, 3), np.uint8)
-        self._left = _left_sign()
         self._action_of = {name: action for action, name in cfg.keys.items()}
         self.held: set[str] = set()
         self._released_at: dict[str, int] = {}
@@ -186,7 +173,7 @@ class SimWindow:
 
     def _step(self) -> None:
         steer, accel, brake = self.controls()
-        self.sim.step(-self._left * steer, accel, brake)
+        self.sim.step(steer, accel, brake)
         self.ticks += 1
         if self._log is not None:
             truth, car = self.sim.truth(), self.sim.car

@@ -75,7 +75,9 @@ def step_car(
 ) -> None:
     """Advance `car` in place by `dt` seconds under normalised controls."""
     v = car.speed
-    delta = steer * p.steer_limit(v)
+    # steer -1 is full left; a positive wheel angle turns counter-clockwise (left) in the
+    # world frame, hence the sign
+    delta = -steer * p.steer_limit(v)
     grip = p.grip if on_road else p.offroad_grip
 
     # longitudinal forces: power-limited engine, brakes, drag and rolling resistance

@@ -62,7 +62,8 @@ class Expert:
         alpha = math.remainder(alpha, math.tau)
         dist = math.hypot(dx, dy)
         delta = math.atan2(2.0 * p.wheelbase * math.sin(alpha), dist)
-        steer = max(-1.0, min(1.0, delta / p.steer_limit(car.speed)))
+        # delta > 0 turns left, which is negative steer
+        steer = max(-1.0, min(1.0, -delta / p.steer_limit(car.speed)))
 
         v_target = self.target_speed(sim.s, car.speed)
         err = v_target - car.speed

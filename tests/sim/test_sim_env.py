@@ -173,3 +173,15 @@ def test_discretize_1053_round_trip_and_documented_order():
     env.step(6 * 81 + 8 * 9)
     small = DiscretizeControls(RaceEnv(track_seed="oval"), 5, 2, 1)
     assert small.action_space.n == 10
+
+
+def test_steer_minus_one_turns_left_and_plus_one_right():
+    for steer, sign in ((-1.0, 1.0), (1.0, -1.0)):
+        env = RaceEnv(track_seed="oval")
+        env.reset(seed=0)
+        for _ in range(3):
+            env.step(np.array([0.0, 1.0, 0.0]))
+        for _ in range(4):
+            _, _, _, _, info = env.step(np.array([steer, 0.5, 0.0]))
+        # angle > 0 points left of the track axis; track_pos > 0 is left of the centre line
+        assert np.sign(info["angle"]) == sign and np.sign(info["track_pos"]) == sign

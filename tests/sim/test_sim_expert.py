@@ -42,6 +42,6 @@ def test_car_understeers_when_too_fast_for_a_corner():
     fast = RaceSim(tr, p)
     fast.reset(speed=40.0)
     for _ in range(20):
-        fast.step(0.3, 1.0, 0.0)  # more than this R = 100 m circle needs, above the grip limit
+        fast.step(-0.3, 1.0, 0.0)  # left, more than this R = 100 m circle needs: past the grip
     assert fast.car.sliding
     assert fast.track_pos < -1.0  # ran wide (outwards, to the right of a left-hand circle)
