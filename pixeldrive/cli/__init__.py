@@ -12,6 +12,8 @@ import sys
 
 from rich.markup import escape
 
+from capture import CaptureError
+
 from .. import __version__
 from .common import console
 
@@ -52,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         console.print("[yellow]interrupted[/yellow]")
         return 130
-    except (ValueError, OSError, RuntimeError, ImportError) as exc:
+    except (ValueError, OSError, RuntimeError, ImportError, CaptureError) as exc:
         console.print("[red]error:[/red]", escape(str(exc)))
         return 2
 

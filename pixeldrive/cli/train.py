@@ -67,15 +67,22 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     e.set_defaults(func=run_eval)
 
     pl = sub.add_parser(
-        "play", help="watch a saved agent drive (the sim here; the screen comes with Screen-v0)",
+        "play", help="watch a saved agent drive the sim, or any game on the screen",
         description="Run a checkpoint greedily in the sim and print per-episode stats; "
-        "--video writes what it saw.", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    pl.add_argument("--source", default="sim", choices=("sim",))
-    pl.add_argument("--checkpoint", required=True)
-    pl.add_argument("--episodes", type=int, default=1)
+        "--video writes what it saw. With --source screen the agent drives a game window "
+        "instead (see the screen options below and docs/screen.md).",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    pl.add_argument("--source", default="sim", choices=("sim", "screen"))
+    pl.add_argument("--checkpoint", help="checkpoint folder, run folder, or `pretrained` "
+                    "(required for --source sim)")
+    pl.add_argument("--episodes", type=int, default=1,
+                    help="episodes to drive (--source screen: 0 runs until Ctrl-C)")
     pl.add_argument("--track-seed", type=track_arg, default=1000)
     pl.add_argument("--video", metavar="PATH")
     pl.add_argument("--device", default="cpu")
+    from ..play_screen import add_screen_arguments
+
+    add_screen_arguments(pl)
     pl.set_defaults(func=run_play)
 
     r = sub.add_parser("report", help="redraw a run's report (report.json, report.png)",
@@ -170,6 +177,12 @@ def run_eval(args: argparse.Namespace) -> int:
 
 
 def run_play(args: argparse.Namespace) -> int:
+    if args.source == "screen":
+        from ..play_screen import run_play_screen
+
+        return run_play_screen(args)
+    if args.checkpoint is None:
+        raise ValueError("--checkpoint is required with --source sim")
     from ..drive import VideoWriter, run_episodes
     from ..envs.factory import make_env
     from ..policy import load_agent
