@@ -1,0 +1,27 @@
+"""Reward from pixels: speed, lane position, heading and episode ends estimated from frames.
+
+Off the built-in sim there is no telemetry, so the reward a driving agent learns from must
+be read off the picture. `RewardEstimator` is the entry point; `EstimatedReward` puts it in
+front of any gymnasium env that shows a picture.
+"""
+
+from .estimator import (
+    FORMULAS,
+    SIM_SPEED_CALIBRATION,
+    Estimate,
+    RewardEstimator,
+    progress_formula,
+    torcs_formula,
+)
+from .geometry import SIM_CAR_BOX, SIM_CHASE, GroundGrid, PinholeCamera, PointsCamera, ViewMask
+from .lanes import LaneDetector, LaneEstimate, LaneSettings, RoadModel
+from .speed import PixelChangeSpeed, SpeedCalibration, SpeedEstimate, fit_linear
+from .wrapper import EstimatedReward
+
+__all__ = [
+    "FORMULAS", "SIM_CAR_BOX", "SIM_CHASE", "SIM_SPEED_CALIBRATION", "EstimatedReward",
+    "Estimate", "GroundGrid", "LaneDetector", "LaneEstimate", "LaneSettings",
+    "PinholeCamera", "PixelChangeSpeed", "PointsCamera", "RewardEstimator", "RoadModel",
+    "SpeedCalibration", "SpeedEstimate", "ViewMask", "fit_linear", "progress_formula",
+    "torcs_formula",
+]

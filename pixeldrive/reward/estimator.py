@@ -1,0 +1,237 @@
+"""`RewardEstimator`: a TORCS-style reward and episode ends from frames alone.
+
+Each frame goes through `PixelChangeSpeed` (speed and yaw from the motion of the ground) and
+`LaneDetector` (offset and heading from the painted lines). The lane fit is taken when it is
+confident; between confident frames, offset and heading are carried forward by dead
+reckoning with the measured motion, so a frame without visible lines neither invents a place
+on the road nor forgets the last one. Heading is kept as a continuous angle: a lane fit only
+gives it modulo π (a road looks the same both ways), so each fit is read on the branch
+nearest the integrated yaw, which is what makes a car that turned round show up as reversed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import SIM_CHASE, GroundCamera, PinholeCamera, ViewMask, prepare
+from .lanes import LaneDetector, LaneEstimate, LaneSettings, RoadModel
+from .speed import CONTROL_DT, PixelChangeSpeed, SpeedCalibration, SpeedEstimate
+
+# fit by `python -m pixeldrive.reward.calibrate --seeds 0-99 --steps 60` (chase camera,
+# 128 px): the flow is metric by construction, so its fit is close to the identity
+SIM_SPEED_CALIBRATION = SpeedCalibration(flow_scale=1.0001, flow_bias=0.0374,
+                                         change_scale=46.44, change_bias=2.496)
+
+RewardFormula = Callable[[float, float, float], float]  # (speed/unit, angle, track_pos)
+
+
+def torcs_formula(v: float, angle: float, track_pos: float) -> float:
+    """speed·cos(angle) − |speed·sin(angle)| − speed·|track_pos|, the sim's reward."""
+    return v * math.cos(angle) - abs(v * math.sin(angle)) - v * abs(track_pos)
+
+
+def progress_formula(v: float, angle: float, track_pos: float) -> float:
+    """speed along the road: speed·cos(angle)."""
+    return v * math.cos(angle)
+
+
+FORMULAS: dict[str, RewardFormula] = {"torcs": torcs_formula, "progress": progress_formula}
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What one frame says. `speed` m/s (calibrated), `track_pos` +1 left edge / −1 right
+    edge, `angle` rad (car minus road heading, positive = pointing left, continuous over
+    turns), `confidence` of this frame's lane fit in [0, 1], `reward` by the configured
+    formula, and the episode-end flags."""
+
+    speed: float
+    track_pos: float
+    angle: float
+    confidence: float
+    reward: float
+    off_road: bool  # off the road for `offroad_frames` frames in a row
+    stuck: bool  # quiet for `stuck_frames` frames in a row
+    reversed: bool  # heading within π − reverse_angle of backwards
+    terminated: bool  # any of the flags the estimator was told to end episodes on
+    yaw: float  # rad turned since the last frame, positive = left
+    lane_seen: bool  # this frame's lane fit was confident, consistent, and used
+    quiet_frames: int  # consecutive frames under the stuck speed
+
+
+class RewardEstimator:
+    """Pixel-only reward and termination for driving games.
+
+    Defaults fit the built-in sim's chase camera at any frame size; a game profile passes
+    its own camera geometry, masks, road model and thresholds.
+
+    Args:
+        camera: a `PinholeCamera`, a `PointsCamera`, or a sim `CameraSpec`.
+        mask: HUD rectangles and the car body fixed in the view (`ViewMask`).
+        road: road width and painted lines (`RoadModel`).
+        dt: seconds between frames.
+        speed_calibration: to m/s (None: the plain geometric estimate).
+        work_width: frames wider than this are scaled down to it (aspect kept) first.
+        reward: "torcs", "progress", or a callable (speed / speed_unit, angle, track_pos).
+        speed_unit: m/s that count as speed 1 in the reward.
+        offroad_penalty: the reward on a frame that ends the episode off the road (negated).
+        min_confidence: lane fits below this are not used (the state is carried forward).
+        offroad_margin: off the road means |track_pos| > 1 + this.
+        offroad_frames, stuck_frames, stuck_speed, reverse_angle: terminal detection.
+        terminate_on: which of "off_road", "stuck", "reversed" set `terminated`.
+        lane_settings: search knobs of the lane detector.
+        gate_angle, gate_offset, gate_frames, gate_age: a confident fit further than this
+            (rad, half widths; widening with the frames since the last fit) from the state
+            carried by the measured motion is taken only after `gate_frames` such fits in a
+            row; after `gate_age` frames without a fit, any confident fit is taken.
+    """
+
+    def __init__(
+        self,
+        camera: GroundCamera | object = SIM_CHASE,
+        mask: ViewMask | None = None,
+        road: RoadModel | None = None,
+        dt: float = CONTROL_DT,
+        speed_calibration: SpeedCalibration | None = SIM_SPEED_CALIBRATION,
+        work_width: int = 128,
+        reward: str | RewardFormula = "torcs",
+        speed_unit: float = 10.0,
+        offroad_penalty: float = 20.0,
+        min_confidence: float = 0.5,
+        offroad_margin: float = 0.0,
+        offroad_frames: int = 1,
+        stuck_frames: int = 50,
+        stuck_speed: float = 1.0,
+        reverse_angle: float = 0.75 * math.pi,
+        terminate_on: tuple[str, ...] = ("off_road", "stuck"),
+        lane_settings: LaneSettings | None = None,
+        gate_angle: float = 0.1,
+        gate_offset: float = 0.2,
+        gate_frames: int = 3,
+        gate_age: int = 10,
+    ) -> None:
+        if not isinstance(camera, (PinholeCamera,)) and not hasattr(camera, "image_to_ground"):
+            camera = PinholeCamera.from_spec(camera)
+        if isinstance(reward, str):
+            if reward not in FORMULAS:
+                raise ValueError(f"reward must be one of {tuple(FORMULAS)} or a callable, got "
+                                 f"{reward!r}")
+            reward = FORMULAS[reward]
+        for name, value in (("offroad_frames", offroad_frames), ("stuck_frames", stuck_frames),
+                            ("work_width", work_width)):
+            if int(value) < 1:
+                raise ValueError(f"{name} must be at least 1, got {value}")
+        bad = set(terminate_on) - {"off_road", "stuck", "reversed"}
+        if bad:
+            raise ValueError(f"terminate_on may name 'off_road', 'stuck', 'reversed'; got "
+                             f"{sorted(bad)}")
+        if speed_unit <= 0:
+            raise ValueError(f"speed_unit must be positive, got {speed_unit}")
+        self.camera = camera
+        self.mask = mask or ViewMask()
+        self.road = road or RoadModel()
+        self.work_width = int(work_width)
+        self.formula: RewardFormula = reward
+        self.speed_unit, self.offroad_penalty = speed_unit, offroad_penalty
+        self.min_confidence, self.offroad_margin = min_confidence, offroad_margin
+        self.offroad_frames, self.stuck_frames = int(offroad_frames), int(stuck_frames)
+        self.stuck_speed, self.reverse_angle = stuck_speed, reverse_angle
+        self.terminate_on = tuple(terminate_on)
+        self.gate_angle, self.gate_offset = gate_angle, gate_offset
+        self.gate_frames, self.gate_age = int(gate_frames), int(gate_age)
+        self.speed = PixelChangeSpeed(camera, self.mask, dt, speed_calibration,
+                                      work_width=self.work_width)
+        self.lanes = LaneDetector(camera, self.road, self.mask, settings=lane_settings,
+                                  work_width=self.work_width)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the episode: motion history, carried lane state and all counters."""
+        self.speed.reset()
+        self._track_pos = 0.0
+        self._angle = 0.0
+        self._seen = False  # a confident lane fit since the reset
+        self._age = 0  # frames since the last fit was taken
+        self._rejected = 0  # confident fits in a row that disagreed with the carried state
+        self._curvature = 0.0
+        self._off_count = 0
+        self._quiet = 0
+        self.last_lane: LaneEstimate = LaneEstimate.none()
+        self.last_speed: SpeedEstimate | None = None
+
+    def update(self, frame: np.ndarray) -> Estimate:
+        """Take the next frame (HxW gray or HxWx3 RGB uint8, any size) and estimate."""
+        gray = prepare(frame, self.work_width)
+        sp = self.speed.update(gray)
+        lane = self.lanes.detect(gray)
+        self.last_speed, self.last_lane = sp, lane
+        self._dead_reckon(sp.yaw, sp.motion if sp.from_flow else None)
+        seen = lane.confidence >= self.min_confidence and self._accept(lane)
+        if seen:
+            self._curvature = lane.curvature
+            self._track_pos = lane.track_pos
+            self._angle = self._branch(lane.angle)
+            self._seen, self._age, self._rejected = True, 0, 0
+        else:
+            self._age += 1
+        self._angle = math.remainder(self._angle, math.tau)
+
+        off_now = abs(self._track_pos) > 1.0 + self.offroad_margin
+        self._off_count = self._off_count + 1 if off_now else 0
+        self._quiet = self._quiet + 1 if sp.speed < self.stuck_speed else 0
+        off_road = self._off_count >= self.offroad_frames
+        stuck = self._quiet >= self.stuck_frames
+        rev = abs(self._angle) > self.reverse_angle
+        flags = {"off_road": off_road, "stuck": stuck, "reversed": rev}
+        terminated = any(flags[name] for name in self.terminate_on)
+        if off_road:
+            reward = -self.offroad_penalty
+        else:
+            reward = float(self.formula(sp.speed / self.speed_unit, self._angle,
+                                        self._track_pos))
+        return Estimate(speed=float(sp.speed), track_pos=float(self._track_pos),
+                        angle=float(self._angle), confidence=float(lane.confidence),
+                        reward=reward, off_road=off_road, stuck=stuck, reversed=rev,
+                        terminated=terminated, yaw=float(sp.yaw), lane_seen=seen,
+                        quiet_frames=self._quiet)
+
+    def _branch(self, angle: float) -> float:
+        """A fit knows the heading modulo π (a road looks the same both ways): read it on
+        the branch nearest the carried heading."""
+        if not self._seen:
+            return angle
+        return angle + round((self._angle - angle) / math.pi) * math.pi
+
+    def _accept(self, lane: LaneEstimate) -> bool:
+        """Whether a confident fit agrees with the carried state closely enough to be taken.
+
+        A fit that jumps away from where the measured motion says the car is, is taken only
+        once it has persisted for `gate_frames` frames: one frame fooled by a curb or a
+        shadow does not move the estimate, and a real change still gets through.
+        """
+        if not self._seen or self._age > self.gate_age:
+            return True
+        slack = 1.0 + 0.5 * self._age
+        d_angle = abs(math.remainder(self._branch(lane.angle) - self._angle, math.tau))
+        d_pos = abs(lane.track_pos - self._track_pos)
+        if d_angle <= self.gate_angle * slack and d_pos <= self.gate_offset * slack:
+            return True
+        self._rejected += 1
+        return self._rejected >= self.gate_frames
+
+    def _dead_reckon(self, yaw: float, disp: tuple[float, float] | None) -> None:
+        """Carry offset and heading through the last frame's motion: the car turned by `yaw`
+        and moved by `disp` (previous car frame); the road turned by its last curvature."""
+        if disp is None:
+            self._angle += yaw
+            return
+        a = self._angle
+        # across the road: the car's displacement projected on the road's left normal
+        lateral = float(disp[0]) * math.sin(a) + float(disp[1]) * math.cos(a)
+        along = float(disp[0]) * math.cos(a) - float(disp[1]) * math.sin(a)
+        self._track_pos += lateral / self.road.half_width
+        self._angle = a + yaw - self._curvature * along
