@@ -48,13 +48,14 @@ class NoisyDriver:
         rng = self.rng
         self.noise = 0.8 * self.noise + float(rng.normal(0.0, 0.1))
         if self.drift_left == 0 and rng.random() < self.drift_rate:
-            self.drift_left = int(rng.integers(10, 35))
-            self.drift = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.2, 0.7))
+            self.drift_left = int(rng.integers(8, 30))
+            self.drift = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.15, 0.6))
         if self.stop_left == 0 and rng.random() < self.stop_rate:
             self.stop_left = int(rng.integers(5, 60))
         if self.drift_left:
+            # the driver lets go of the line: a fixed steer the expert does not correct
             self.drift_left -= 1
-            steer += self.drift
+            steer = self.drift
         if self.stop_left:
             self.stop_left -= 1
             accel, brake = 0.0, 1.0

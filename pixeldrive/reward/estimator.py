@@ -78,7 +78,8 @@ class RewardEstimator:
         work_width: frames wider than this are scaled down to it (aspect kept) first.
         reward: "torcs", "progress", or a callable (speed / speed_unit, angle, track_pos).
         speed_unit: m/s that count as speed 1 in the reward.
-        offroad_penalty: the reward on a frame that ends the episode off the road (negated).
+        offroad_penalty, stuck_penalty: the reward (negated) of a frame that is off the road
+            (or stuck) by the terminal rules below, as the sim's env gives for ending there.
         min_confidence: lane fits below this are not used (the state is carried forward).
         offroad_margin: off the road means |track_pos| > 1 + this.
         offroad_frames, stuck_frames, stuck_speed, reverse_angle: terminal detection.
@@ -101,6 +102,7 @@ class RewardEstimator:
         reward: str | RewardFormula = "torcs",
         speed_unit: float = 10.0,
         offroad_penalty: float = 20.0,
+        stuck_penalty: float = 20.0,
         min_confidence: float = 0.5,
         offroad_margin: float = 0.0,
         offroad_frames: int = 1,
@@ -114,7 +116,10 @@ class RewardEstimator:
         gate_frames: int = 3,
         gate_age: int = 10,
     ) -> None:
-        if not isinstance(camera, (PinholeCamera,)) and not hasattr(camera, "image_to_ground"):
+        if not hasattr(camera, "image_to_ground"):
+            # a sim CameraSpec: its driver's-eye view shows no car body
+            if mask is None and getattr(camera, "kind", "chase") == "driver":
+                mask = ViewMask(car_box=None)
             camera = PinholeCamera.from_spec(camera)
         if isinstance(reward, str):
             if reward not in FORMULAS:
@@ -137,6 +142,7 @@ class RewardEstimator:
         self.work_width = int(work_width)
         self.formula: RewardFormula = reward
         self.speed_unit, self.offroad_penalty = speed_unit, offroad_penalty
+        self.stuck_penalty = stuck_penalty
         self.min_confidence, self.offroad_margin = min_confidence, offroad_margin
         self.offroad_frames, self.stuck_frames = int(offroad_frames), int(stuck_frames)
         self.stuck_speed, self.reverse_angle = stuck_speed, reverse_angle
@@ -190,6 +196,8 @@ class RewardEstimator:
         terminated = any(flags[name] for name in self.terminate_on)
         if off_road:
             reward = -self.offroad_penalty
+        elif stuck:
+            reward = -self.stuck_penalty
         else:
             reward = float(self.formula(sp.speed / self.speed_unit, self._angle,
                                         self._track_pos))

@@ -76,6 +76,12 @@ class PinholeCamera:
         y_row = self.height * np.array([-au, 0.0, -bu])
         return np.stack([x_row + self.offset * w_row, y_row, w_row])
 
+    def depth(self, pts: np.ndarray) -> np.ndarray:
+        """Distance of car-frame 3-D points along the optical axis (negative: behind)."""
+        th = math.radians(self.pitch_deg)
+        rel = np.asarray(pts, np.float64) - np.array([self.offset, 0.0, self.height])
+        return rel @ np.array([math.cos(th), 0.0, -math.sin(th)])
+
     def project(self, width: int, height: int, pts: np.ndarray) -> np.ndarray:
         """Car-frame 3-D points (N, 3) → pixel coordinates (N, 2); points must be in front."""
         th = math.radians(self.pitch_deg)
@@ -149,9 +155,11 @@ class ViewMask:
         if self.car_box is not None and isinstance(camera, PinholeCamera):
             x0, x1, y0, y1, z0, z1 = self.car_box
             corners = np.array([[x, y, z] for x in (x0, x1) for y in (y0, y1) for z in (z0, z1)])
-            px = camera.project(width, height, corners)
-            hull = cv2.convexHull(np.round(px * 16).astype(np.int32))
-            cv2.fillConvexPoly(m, hull, 1, cv2.LINE_8, 4)
+            # a body around or behind the camera (a driver's-eye view) has no image here
+            if np.all(camera.depth(corners) > 0.05):
+                px = camera.project(width, height, corners)
+                hull = cv2.convexHull(np.round(px * 16).astype(np.int32))
+                cv2.fillConvexPoly(m, hull, 1, cv2.LINE_8, 4)
         if self.margin > 0 and m.any():
             k = 2 * self.margin + 1
             m = cv2.dilate(m, np.ones((k, k), np.uint8))

@@ -97,17 +97,28 @@ class LaneSettings:
     """Search and scoring knobs (defaults suit the sim at 128 px and most chase views)."""
 
     marks: MarkSettings = MarkSettings()
-    max_points: int = 400  # marks of each kind used in the global search
+    max_points: int = 300  # marks of each kind used in the global search
     angle_step_deg: float = 5.0
-    curvatures: tuple[float, ...] = (-0.08, -0.05, -0.03, -0.015, 0.0, 0.015, 0.03, 0.05,
-                                     0.08)
+    curvatures: tuple[float, ...] = (-0.08, -0.045, -0.02, 0.0, 0.02, 0.045, 0.08)
     fit_range: tuple[float, float] = (-6.0, 18.0)  # metres along the road used in the fit
     bin_m: float = 0.2
     centre_range: float = 16.0  # |road centre| searched, m from the car
     inlier_m: float = 0.6
     facing: float = 0.7  # |cos| between an edge's gradient and the road normal
-    starts: int = 3  # distinct search results refined
+    starts: int = 3  # distinct search results refined at most ...
+    convincing: float = 0.7  # ... until one fits with this confidence
+    iterations: int = 5  # Gauss–Newton steps per start
     min_extent: float = 4.0  # m along the road the fitted marks must span, twice for full
+
+
+class _Points:
+    """Paint and edge marks as one set, for the fit (edges' gradient, zero for paint)."""
+
+    def __init__(self, m: Marks) -> None:
+        self.x, self.y, self.w = np.r_[m.x, m.ex], np.r_[m.y, m.ey], np.r_[m.w, m.ew]
+        self.is_edge = np.r_[np.zeros(len(m.x), bool), np.ones(len(m.ex), bool)]
+        self.gx = np.r_[np.zeros(len(m.x)), m.egx]
+        self.gy = np.r_[np.zeros(len(m.x)), m.egy]
 
 
 def _rotate(x: np.ndarray, y: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -160,15 +171,18 @@ class LaneDetector:
         m = self.marks.find(z, be)
         if len(m.x) + len(m.ex) < 20:
             return LaneEstimate.none()
+        pts = _Points(m)
         best = None
-        # a near-straight view bends either way with a small change of heading: refine a
-        # few distinct starts and keep the most confident fit
+        # a near-straight view bends either way with a small change of heading: refine
+        # further distinct starts while the fit is not convincing, keep the most confident
         for start in self._search(m, z, be):
-            theta, k, c, resid, found, support = self._refine(m, *start)
+            theta, k, c, resid, found, support = self._refine(pts, m, *start)
             contrast = self._contrast(z, be, theta, k, c)
             conf = self._confidence(found, support, resid, contrast)
             if best is None or conf > best[-1]:
                 best = (theta, k, c, resid, found, contrast, conf)
+            if best[-1] >= self.settings.convincing:
+                break
         theta, k, c, resid, found, contrast, conf = best
         n_lines = int(sum(found[self._side == 0]))
         return LaneEstimate(float(-c / self.road.half_width), float(-theta), float(k),
@@ -254,18 +268,17 @@ class LaneDetector:
         return centres[ci[best]], score[np.arange(v.shape[0]), best]
 
     # -- refinement ----------------------------------------------------------------------
-    def _refine(self, m: Marks, theta: float, k: float, c: float):
+    def _refine(self, p: _Points, m: Marks, theta: float, k: float, c: float):
         """Gauss–Newton with Huber weights on (θ, c, k) over the marks near the curves."""
         s, offs = self.settings, self._offs
-        x, y = np.r_[m.x, m.ex], np.r_[m.y, m.ey]
-        w = np.r_[m.w, m.ew]
-        is_edge = np.r_[np.zeros(len(m.x), bool), np.ones(len(m.ex), bool)]
+        x, y, w, is_edge = p.x, p.y, p.w, p.is_edge
         found = np.zeros(len(offs), bool)
         resid = math.inf
-        for it in range(6):
+        idx = np.arange(len(x))
+        for it in range(s.iterations):
             ct, st = math.cos(theta), math.sin(theta)
             u, v = x * ct + y * st, -x * st + y * ct
-            dn = np.r_[np.zeros(len(m.x)), -m.egx * st + m.egy * ct]
+            dn = -p.gx * st + p.gy * ct
             side = np.where(dn > s.facing, 1, np.where(dn < -s.facing, -1, 9))
             # paint goes with lines, an edge with the edges its gradient faces like
             allowed = np.where(self._side[:, None] == 0, ~is_edge[None],
@@ -274,7 +287,7 @@ class LaneDetector:
             d = v[None] - (c + offs[:, None] + 0.5 * kj[:, None] * u[None] ** 2)
             d = np.where(allowed, d, np.inf)
             j = np.abs(d).argmin(axis=0)
-            r = d[j, np.arange(len(x))]
+            r = d[j, idx]
             tol = s.inlier_m if it >= 2 else 2 * s.inlier_m
             sel = (np.abs(r) < tol) & (u > s.fit_range[0]) & (u < s.fit_range[1])
             if sel.sum() < 10:
@@ -293,9 +306,9 @@ class LaneDetector:
             c += float(np.clip(step[1], -1.0, 1.0))
             k = float(np.clip(k + step[2], -0.1, 0.1))
             resid = float(np.sqrt(np.sum(wt * rr * rr) / max(np.sum(wt), 1e-9)))
-            # a curve counts when its marks run along a stretch of road, not a blob
-            found = np.array([(jj == i).sum() >= 8 and np.ptp(uu[jj == i]) > 2.5
-                              if (jj == i).any() else False for i in range(len(offs))])
+        # a curve counts when its marks run along a stretch of road, not a blob
+        found = np.array([(jj == i).sum() >= 8 and np.ptp(uu[jj == i]) > 2.5
+                          for i in range(len(offs))])
         share = self._share(m, theta, k, c)
         support = float(self._wts[found].sum()) * min(1.0, max(0.0, (share - 0.25) / 0.35))
         # heading is only as good as the stretch of road the marks cover
@@ -357,7 +370,7 @@ class LaneDetector:
         if not found.any() or not math.isfinite(resid):
             return 0.0
         share = min(1.0, support / (0.6 * float(self._wts.sum())))
-        fit = math.exp(-((resid / 0.35) ** 2))
+        fit = math.exp(-((resid / 0.5) ** 2))  # lines are ~0.5 m wide: RMS ~0.2 m on a fit
         cue = 1.0 if self.road.contrast is None else min(1.0, max(0.0, 0.5 + contrast))
         single = 1.0 if found.sum() >= 2 else 0.5
         return float(np.clip(share * fit * cue * single, 0.0, 1.0))
