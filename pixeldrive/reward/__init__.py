@@ -16,12 +16,13 @@ from .estimator import (
 from .geometry import SIM_CAR_BOX, SIM_CHASE, GroundGrid, PinholeCamera, PointsCamera, ViewMask
 from .lanes import LaneDetector, LaneEstimate, LaneSettings, RoadModel
 from .speed import PixelChangeSpeed, SpeedCalibration, SpeedEstimate, fit_linear
+from .speedometer import SpeedometerReader
 from .wrapper import EstimatedReward
 
 __all__ = [
     "FORMULAS", "SIM_CAR_BOX", "SIM_CHASE", "SIM_SPEED_CALIBRATION", "EstimatedReward",
     "Estimate", "GroundGrid", "LaneDetector", "LaneEstimate", "LaneSettings",
     "PinholeCamera", "PixelChangeSpeed", "PointsCamera", "RewardEstimator", "RoadModel",
-    "SpeedCalibration", "SpeedEstimate", "ViewMask", "fit_linear", "progress_formula",
+    "SpeedCalibration", "SpeedEstimate", "SpeedometerReader", "ViewMask", "fit_linear", "progress_formula",
     "torcs_formula",
 ]

@@ -11,6 +11,7 @@ nearest the integrated yaw, which is what makes a car that turned round show up 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -20,6 +21,7 @@ import numpy as np
 from .geometry import SIM_CHASE, GroundCamera, PinholeCamera, ViewMask, prepare
 from .lanes import LaneDetector, LaneEstimate, LaneSettings, RoadModel
 from .speed import CONTROL_DT, PixelChangeSpeed, SpeedCalibration, SpeedEstimate
+from .speedometer import SpeedometerReader
 
 # fit by `python -m pixeldrive.reward.calibrate --seeds 0-99 --steps 60` (chase camera,
 # 128 px): the flow is metric by construction, so its fit is close to the identity
@@ -61,6 +63,7 @@ class Estimate:
     yaw: float  # rad turned since the last frame, positive = left
     lane_seen: bool  # this frame's lane fit was confident, consistent, and used
     quiet_frames: int  # consecutive frames under the stuck speed
+    speed_from: str  # "flow", "change" (frame differencing) or "speedometer"
 
 
 class RewardEstimator:
@@ -89,6 +92,8 @@ class RewardEstimator:
             (rad, half widths; widening with the frames since the last fit) from the state
             carried by the measured motion is taken only after `gate_frames` such fits in a
             row; after `gate_age` frames without a fit, any confident fit is taken.
+        speedometer: a HUD speed read-out to take the speed from whenever it reads (its
+            region is masked out of the ground).
     """
 
     def __init__(
@@ -115,6 +120,7 @@ class RewardEstimator:
         gate_offset: float = 0.2,
         gate_frames: int = 3,
         gate_age: int = 10,
+        speedometer: SpeedometerReader | None = None,
     ) -> None:
         if not hasattr(camera, "image_to_ground"):
             # a sim CameraSpec: its driver's-eye view shows no car body
@@ -138,6 +144,10 @@ class RewardEstimator:
             raise ValueError(f"speed_unit must be positive, got {speed_unit}")
         self.camera = camera
         self.mask = mask or ViewMask()
+        self.speedometer = speedometer
+        if speedometer is not None:
+            self.mask = dataclasses.replace(self.mask,
+                                            rects=self.mask.rects + (speedometer.region,))
         self.road = road or RoadModel()
         self.work_width = int(work_width)
         self.formula: RewardFormula = reward
@@ -175,6 +185,12 @@ class RewardEstimator:
         sp = self.speed.update(gray)
         lane = self.lanes.detect(gray)
         self.last_speed, self.last_lane = sp, lane
+        speed, source = sp.speed, "flow" if sp.from_flow else "change"
+        if self.speedometer is not None:
+            # the read-out is sharper on the full frame than on the working-size one
+            shown = self.speedometer.read(frame)
+            if shown is not None:
+                speed, source = shown, "speedometer"
         self._dead_reckon(sp.yaw, sp.motion if sp.from_flow else None)
         seen = lane.confidence >= self.min_confidence and self._accept(lane)
         if seen:
@@ -188,7 +204,7 @@ class RewardEstimator:
 
         off_now = abs(self._track_pos) > 1.0 + self.offroad_margin
         self._off_count = self._off_count + 1 if off_now else 0
-        self._quiet = self._quiet + 1 if sp.speed < self.stuck_speed else 0
+        self._quiet = self._quiet + 1 if speed < self.stuck_speed else 0
         off_road = self._off_count >= self.offroad_frames
         stuck = self._quiet >= self.stuck_frames
         rev = abs(self._angle) > self.reverse_angle
@@ -199,13 +215,13 @@ class RewardEstimator:
         elif stuck:
             reward = -self.stuck_penalty
         else:
-            reward = float(self.formula(sp.speed / self.speed_unit, self._angle,
+            reward = float(self.formula(speed / self.speed_unit, self._angle,
                                         self._track_pos))
-        return Estimate(speed=float(sp.speed), track_pos=float(self._track_pos),
+        return Estimate(speed=float(speed), track_pos=float(self._track_pos),
                         angle=float(self._angle), confidence=float(lane.confidence),
                         reward=reward, off_road=off_road, stuck=stuck, reversed=rev,
                         terminated=terminated, yaw=float(sp.yaw), lane_seen=seen,
-                        quiet_frames=self._quiet)
+                        quiet_frames=self._quiet, speed_from=source)
 
     def _branch(self, angle: float) -> float:
         """A fit knows the heading modulo π (a road looks the same both ways): read it on
