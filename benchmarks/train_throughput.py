@@ -34,11 +34,15 @@ Figures, for the `--steps` env steps after the learning start (the warm-up is no
 * the compute floor: forward + backward + Adam step of the same network on a ready batch
   of 32 (and, as a second floor, the same plus the target network's no-grad forward on the
   next observations, which every DQN update needs);
+* paired update calls: after the runs, one update of each side (on its own filled replay)
+  and one floor step, interleaved for `--paired-repeats` rounds; their ratios are medians of
+  per-round ratios, so a change in machine load cancels out. On a shared machine this is the
+  figure to trust for time per update: whole runs minutes apart see different loads;
 * a cProfile of our loop over `--profile-steps` steps after a learning start, in a run of
   its own (profiling slows Python code, so it is never the timed run).
 
     python benchmarks/train_throughput.py [--steps 2000] [--learning-starts 500] [--rounds 1]
-        [--profile-steps 400] [--threads 1] [--out PATH]
+        [--paired-repeats 15] [--profile-steps 400] [--threads 1] [--out PATH]
 
 stable-baselines3 comes with the ``peers`` extra: ``pip install -e ".[peers]"``.
 """
@@ -156,7 +160,8 @@ def floor(repeats: int) -> dict[str, Any]:
 
 # -- pixeldrive ---------------------------------------------------------------------------
 
-def run_ours(args: argparse.Namespace, steps: int, profile: bool = False) -> dict[str, Any]:
+def run_ours(args: argparse.Namespace, steps: int, profile: bool = False,
+             keep: dict[str, Any] | None = None) -> dict[str, Any]:
     total = args.learning_starts + steps
     with tempfile.TemporaryDirectory() as tmp:
         trainer = Trainer(config(args, total), Path(tmp) / "run")
@@ -183,6 +188,8 @@ def run_ours(args: argparse.Namespace, steps: int, profile: bool = False) -> dic
 
         agent.observe_step = observe_step
         result = trainer.train()
+        if keep is not None:
+            keep["pixeldrive"] = lambda: agent.update(replay.sample(BATCH))
     assert result["steps"] == total, result
     wall = marks[total] - marks[args.learning_starts]
     out: dict[str, Any] = {
@@ -262,7 +269,8 @@ class StepClock(BaseCallback):
         return True
 
 
-def run_sb3(args: argparse.Namespace, steps: int) -> dict[str, Any]:
+def run_sb3(args: argparse.Namespace, steps: int,
+            keep: dict[str, Any] | None = None) -> dict[str, Any]:
     total = args.learning_starts + steps
     cfg = config(args, total)
     env = Discretize1053(make_env(cfg.env, discrete=False, max_steps=cfg.num_max_steps))
@@ -281,7 +289,8 @@ def run_sb3(args: argparse.Namespace, steps: int) -> dict[str, Any]:
     clock = StepClock(args.learning_starts, total)
     clock.timed = train
     model.learn(total_timesteps=total, callback=clock)
-    env.close()
+    if keep is not None:
+        keep["sb3"] = lambda: model.train(gradient_steps=1, batch_size=BATCH)
     wall = clock.marks[total] - clock.marks[args.learning_starts]
     ours_params = sum(p.numel() for p in build_q_network((4, 128, 128), 1053).parameters())
     sb3_params = sum(p.numel() for p in model.q_net.parameters())
@@ -289,6 +298,52 @@ def run_sb3(args: argparse.Namespace, steps: int) -> dict[str, Any]:
     return {"env_steps": steps, "seconds": wall, "steps_per_s": steps / wall,
             "updates": len(train.times), "train_call": ms(train.times),
             "q_net_parameters": sb3_params}
+
+
+def paired(keep: dict[str, Callable[[], Any]], repeats: int) -> dict[str, Any]:
+    """One update of each side and one floor step, interleaved, `repeats` times (the order
+    rotating): a change in machine load then falls on all of them alike, and the ratios are
+    medians of ratios within a round."""
+    torch.manual_seed(0)
+    net = build_q_network((4, 128, 128), 1053)
+    target = build_q_network((4, 128, 128), 1053).requires_grad_(False)
+    opt = torch.optim.Adam(net.parameters(), lr=1e-4)
+    obs = torch.randint(0, 256, (BATCH, 4, 128, 128), dtype=torch.uint8)
+    next_obs = torch.randint(0, 256, (BATCH, 4, 128, 128), dtype=torch.uint8)
+
+    def train_step() -> None:
+        opt.zero_grad(set_to_none=True)
+        net(obs).mean().backward()
+        opt.step()
+
+    def with_target() -> None:
+        with torch.no_grad():
+            target(next_obs)
+        train_step()
+
+    fns = {"pixeldrive": keep["pixeldrive"], "sb3": keep["sb3"], "floor": train_step,
+           "floor_plus_target": with_target}
+    names = list(fns)
+    for fn in fns.values():
+        fn()
+    times: dict[str, list[float]] = {n: [] for n in names}
+    for i in range(repeats):
+        for name in names[i % len(names):] + names[:i % len(names)]:
+            t = time.perf_counter()
+            fns[name]()
+            times[name].append(time.perf_counter() - t)
+
+    def ratio(a: str, b: str) -> float:
+        return statistics.median(x / y for x, y in zip(times[a], times[b], strict=True))
+
+    out: dict[str, Any] = {n: ms(t) for n, t in times.items()}
+    out["ratios"] = {
+        "ours_update_vs_forward_backward_adam": ratio("pixeldrive", "floor"),
+        "ours_update_vs_plus_target_forward": ratio("pixeldrive", "floor_plus_target"),
+        "sb3_train_vs_plus_target_forward": ratio("sb3", "floor_plus_target"),
+        "ours_update_vs_sb3_train": ratio("pixeldrive", "sb3"),
+    }
+    return out
 
 
 # -- main ---------------------------------------------------------------------------------
@@ -319,6 +374,9 @@ def main() -> None:
     ap.add_argument("--floor-repeats", type=int, default=10,
                     help="timed steps per floor measurement (one before every run, one at the "
                     "end)")
+    ap.add_argument("--paired-repeats", type=int, default=15,
+                    help="rounds of interleaved single update calls of both sides and the "
+                    "floor, after the runs (0: none)")
     ap.add_argument("--threads", type=int, default=1,
                     help="torch CPU threads for everything (0: torch's default)")
     ap.add_argument("--top", type=int, default=15, help="profile rows to print")
@@ -354,17 +412,18 @@ def main() -> None:
               f" plus target forward {f['plus_target_forward']['median_ms']:.1f} ms (batch 32)")
 
     runs: dict[str, list[dict[str, Any]]] = {"pixeldrive": [], "sb3": []}
+    keep: dict[str, Callable[[], Any]] = {}
     for r in range(args.rounds):
         order = ("pixeldrive", "sb3") if r % 2 == 0 else ("sb3", "pixeldrive")
         for side in order:
             measure_floor()
             if side == "pixeldrive":
-                run = run_ours(args, args.steps)
+                run = run_ours(args, args.steps, keep=keep)
                 print(f"round {r + 1} pixeldrive Trainer: {run['steps_per_s']:.2f} env steps/s,"
                       f" {run['updates']} updates, update {run['update']['mean_ms']:.1f} ms + "
                       f"sample {run['sample']['mean_ms']:.2f} ms")
             else:
-                run = run_sb3(args, args.steps)
+                run = run_sb3(args, args.steps, keep=keep)
                 print(f"round {r + 1} SB3 DQN:            {run['steps_per_s']:.2f} env steps/s,"
                       f" {run['updates']} updates, train() {run['train_call']['mean_ms']:.1f} ms")
             run["load_average_after"] = load()
@@ -401,6 +460,17 @@ def main() -> None:
           f"(+ target forward {fbt:.1f} ms)")
     for k, v in ratios.items():
         print(f"  {k:40s} {v:6.3f}")
+
+    if args.paired_repeats:
+        results["paired"] = pr = paired(keep, args.paired_repeats)
+        results["targets"]["paired_update_vs_floor_met"] = \
+            pr["ratios"]["ours_update_vs_forward_backward_adam"] <= TARGET_UPDATE_VS_FLOOR
+        print(f"paired, interleaved update calls ({args.paired_repeats} rounds), medians: ours "
+              f"{pr['pixeldrive']['median_ms']:.1f} ms, SB3 train() {pr['sb3']['median_ms']:.1f} ms, "
+              f"floor {pr['floor']['median_ms']:.1f} ms (+ target forward "
+              f"{pr['floor_plus_target']['median_ms']:.1f} ms)")
+        for k, v in pr["ratios"].items():
+            print(f"  {k:40s} {v:6.3f}")
 
     if args.profile_steps:
         prof = run_ours(args, args.profile_steps, profile=True)["profile"]
