@@ -23,6 +23,6 @@ __all__ = [
     "FORMULAS", "SIM_CAR_BOX", "SIM_CHASE", "SIM_SPEED_CALIBRATION", "EstimatedReward",
     "Estimate", "GroundGrid", "LaneDetector", "LaneEstimate", "LaneSettings",
     "PinholeCamera", "PixelChangeSpeed", "PointsCamera", "RewardEstimator", "RoadModel",
-    "SpeedCalibration", "SpeedEstimate", "SpeedometerReader", "ViewMask", "fit_linear", "progress_formula",
-    "torcs_formula",
+    "SpeedCalibration", "SpeedEstimate", "SpeedometerReader", "ViewMask", "fit_linear",
+    "progress_formula", "torcs_formula",
 ]

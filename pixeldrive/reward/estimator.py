@@ -18,15 +18,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import SIM_CHASE, GroundCamera, PinholeCamera, ViewMask, prepare
+from .geometry import SIM_CHASE, GroundCamera, PinholeCamera, PointsCamera, ViewMask, prepare
 from .lanes import LaneDetector, LaneEstimate, LaneSettings, RoadModel
 from .speed import CONTROL_DT, PixelChangeSpeed, SpeedCalibration, SpeedEstimate
 from .speedometer import SpeedometerReader
 
 # fit by `python -m pixeldrive.reward.calibrate --seeds 0-99 --steps 60` (chase camera,
 # 128 px): the flow is metric by construction, so its fit is close to the identity
-SIM_SPEED_CALIBRATION = SpeedCalibration(flow_scale=1.0001, flow_bias=0.0374,
-                                         change_scale=46.44, change_bias=2.496)
+SIM_SPEED_CALIBRATION = SpeedCalibration(flow_scale=1.0005, flow_bias=0.0286,
+                                         change_scale=39.383, change_bias=3.556)
 
 RewardFormula = Callable[[float, float, float], float]  # (speed/unit, angle, track_pos)
 
@@ -66,14 +66,45 @@ class Estimate:
     speed_from: str  # "flow", "change" (frame differencing) or "speedometer"
 
 
+def _tuples(value):
+    """Lists (as YAML gives them) as tuples, all the way down."""
+    if isinstance(value, (list, tuple)):
+        return tuple(_tuples(v) for v in value)
+    return value
+
+
+def _plain(cls, value):
+    """A settings object from itself, None, or a mapping of its fields (a game profile)."""
+    if isinstance(value, dict):
+        return cls(**{k: _tuples(v) for k, v in value.items()})
+    return value
+
+
+def _camera(value):
+    """A camera from a model, a sim CameraSpec, a sim preset name ("chase", "driver"), or a
+    mapping: pinhole fields (height, offset, pitch_deg, hfov_deg) or image_points and
+    ground_points."""
+    if isinstance(value, str):
+        from ..sim import CameraSpec
+
+        return CameraSpec.preset(value)
+    if isinstance(value, dict):
+        if "image_points" in value or "ground_points" in value:
+            return _plain(PointsCamera, value)
+        return _plain(PinholeCamera, value)
+    return value
+
+
 class RewardEstimator:
     """Pixel-only reward and termination for driving games.
 
     Defaults fit the built-in sim's chase camera at any frame size; a game profile passes
-    its own camera geometry, masks, road model and thresholds.
+    its own camera geometry, masks, road model and thresholds — as objects, or as the plain
+    mappings and lists a YAML profile holds (`camera: {height: 3.0}`, `mask: {rects:
+    [[0.7, 0.85, 1.0, 1.0]], car_box: null}`, `speedometer: {region: [...]}`).
 
     Args:
-        camera: a `PinholeCamera`, a `PointsCamera`, or a sim `CameraSpec`.
+        camera: a `PinholeCamera`, a `PointsCamera`, a sim `CameraSpec` or preset name.
         mask: HUD rectangles and the car body fixed in the view (`ViewMask`).
         road: road width and painted lines (`RoadModel`).
         dt: seconds between frames.
@@ -122,6 +153,10 @@ class RewardEstimator:
         gate_age: int = 10,
         speedometer: SpeedometerReader | None = None,
     ) -> None:
+        camera, mask, road = _camera(camera), _plain(ViewMask, mask), _plain(RoadModel, road)
+        speed_calibration = _plain(SpeedCalibration, speed_calibration)
+        speedometer = _plain(SpeedometerReader, speedometer)
+        lane_settings = _plain(LaneSettings, lane_settings)
         if not hasattr(camera, "image_to_ground"):
             # a sim CameraSpec: its driver's-eye view shows no car body
             if mask is None and getattr(camera, "kind", "chase") == "driver":

@@ -151,3 +151,30 @@ def test_settings_are_checked():
         RewardEstimator(offroad_frames=0)
     est = RewardEstimator(camera=CameraSpec(height=3.0))
     assert est.camera == PinholeCamera(height=3.0)
+
+
+def test_a_game_profile_configures_it_with_plain_data(oval):
+    # what a YAML profile's reward options hold: mappings, lists, strings and numbers
+    opts = {"camera": {"height": 3.0, "pitch_deg": 20.0},
+            "mask": {"rects": [[0.7, 0.85, 1.0, 1.0]], "car_box": [-2.2, 2.2, -0.95, 0.95,
+                                                                  0.0, 1.0]},
+            "road": {"half_width": 5.0, "line_offsets": [-4.65, 0.0, 4.65],
+                     "line_weights": [1.0, 0.6, 1.0]},
+            "speed_calibration": {"flow_scale": 1.0, "flow_bias": 0.0},
+            "speedometer": {"region": [0.0, 0.0, 0.2, 0.1], "to_m_s": 0.44704},
+            "terminate_on": ["off_road"], "stuck_frames": 30}
+    est = RewardEstimator(**opts)
+    assert est.camera == PinholeCamera(height=3.0)
+    assert (0.7, 0.85, 1.0, 1.0) in est.mask.rects and (0.0, 0.0, 0.2, 0.1) in est.mask.rects
+    assert est.road.line_offsets == (-4.65, 0.0, 4.65)
+    assert est.speedometer.to_m_s == 0.44704 and est.terminate_on == ("off_road",)
+    cam = Camera(CameraSpec(height=3.0), 128, 128, 1)
+    cam.set_texture(oval.texture, oval.gray_pyramid)
+    pose, truth = sim_pose(oval, 300.0, -1.5, 0.1)
+    e = est.update(cam.render(*pose))
+    assert e.track_pos == pytest.approx(truth.track_pos, abs=0.05)
+    assert RewardEstimator(camera="driver").mask.car_box is None
+    pts = RewardEstimator(camera={"image_points": [[0.2, 0.9], [0.8, 0.9], [0.4, 0.6],
+                                                   [0.6, 0.6]],
+                                  "ground_points": [[-4, 3], [-4, -3], [6, 3], [6, -3]]})
+    assert pts.camera.image_points[0] == (0.2, 0.9)
