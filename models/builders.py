@@ -57,15 +57,18 @@ def encoder_factory(
     width: float = 1.0,
     features: int = 512,
     state_hidden: Sequence[int] = (300, 600),
+    precision: str = "fp32",
 ) -> Callable[[], nn.Module]:
     """A zero-argument callable that builds a fresh encoder for ``obs_shape`` on each call.
 
     The shape is checked here, once, so a bad shape fails before any network is built.
+    ``precision`` ("fp32" or "bf16") applies to the pixel encoder.
     """
     shape = _normalize_shape(obs_shape)
     if len(shape) == 3:
         channels, size, _ = shape
-        return lambda: MnihEncoder(channels, size, width=width, features=features)
+        return lambda: MnihEncoder(channels, size, width=width, features=features,
+                                   precision=precision)
     hidden = tuple(state_hidden)
     return lambda: StateEncoder(shape[0], hidden)
 
@@ -75,9 +78,10 @@ def build_encoder(
     width: float = 1.0,
     features: int = 512,
     state_hidden: Sequence[int] = (300, 600),
+    precision: str = "fp32",
 ) -> nn.Module:
     """``MnihEncoder`` for ``(C, H, W)``, ``StateEncoder`` for ``(D,)``; output ``(B, .features)``."""
-    return encoder_factory(obs_shape, width, features, state_hidden)()
+    return encoder_factory(obs_shape, width, features, state_hidden, precision)()
 
 
 def build_q_network(
@@ -88,6 +92,7 @@ def build_q_network(
     features: int = 512,
     hidden: int | None = None,
     state_hidden: Sequence[int] = (300, 600),
+    precision: str = "fp32",
 ) -> QNetwork:
     """DQN network ``obs -> (B, n_actions)``.
 
@@ -96,7 +101,7 @@ def build_q_network(
     """
     if n_actions < 1:
         raise ValueError(f"n_actions must be at least 1, got {n_actions}")
-    encoder = build_encoder(obs_shape, width, features, state_hidden)
+    encoder = build_encoder(obs_shape, width, features, state_hidden, precision)
     if dueling:
         head: nn.Module = DuelingQHead(
             encoder.features, n_actions, hidden=512 if hidden is None else hidden
@@ -117,28 +122,35 @@ def build_actor_critic(
     hidden: int | None = 600,
     state_hidden: Sequence[int] = (300, 600),
     twin_share_encoder: bool = False,
+    critic_hidden: int | None | str = "same",
+    critic_batch_norm: bool | None = None,
+    precision: str = "fp32",
 ) -> ActorCritic:
     """Actor and critic (a ``TwinCritic`` when ``twin``) for DDPG/TD3.
 
     ``share_encoder``: one encoder for the actor and every critic. Otherwise the actor
     has its own encoder, and the twin critics have one each, or one between them when
-    ``twin_share_encoder``. ``hidden`` is the hidden width of both heads; ``batch_norm``
-    adds BatchNorm1d before the last layer of both heads. The critic returns ``(B, 1)``.
+    ``twin_share_encoder``. ``hidden`` is the hidden width of the actor head (and of the
+    critic head unless ``critic_hidden`` is given); ``batch_norm`` adds BatchNorm1d before
+    the last layer of the actor head (and of the critic head unless ``critic_batch_norm``
+    is given). The critic returns ``(B, 1)``.
     """
     if action_dim != ACTION_DIM:
         raise ValueError(
             f"action_dim must be {ACTION_DIM}: the actor emits (steer, accel, brake), "
             f"got {action_dim}"
         )
-    make_encoder = encoder_factory(obs_shape, width, features, state_hidden)
+    make_encoder = encoder_factory(obs_shape, width, features, state_hidden, precision)
     actor_encoder = make_encoder()
     n_features = actor_encoder.features
+    c_hidden = hidden if critic_hidden == "same" else critic_hidden
+    c_bn = batch_norm if critic_batch_norm is None else critic_batch_norm
 
     def critic_encoder() -> nn.Module:
         return actor_encoder if share_encoder else make_encoder()
 
     def critic_head() -> CriticHead:
-        return CriticHead(n_features, action_dim, hidden=hidden, batch_norm=batch_norm)
+        return CriticHead(n_features, action_dim, hidden=c_hidden, batch_norm=c_bn)
 
     actor = Actor(actor_encoder, ActorHead(n_features, hidden=hidden, batch_norm=batch_norm))
     critic: Critic | TwinCritic

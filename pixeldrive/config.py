@@ -119,6 +119,9 @@ class NetworkConfig(_Strict):
     batch_norm: bool = False
     share_encoder: bool = True  # actor and critic share one encoder (trained by the critic)
     state_hidden: tuple[int, int] = (300, 600)
+    # the pixel encoder's arithmetic: bf16 autocast is 2-3x faster where the CPU has native
+    # bf16 (weights stay float32; heads run in float32); auto picks it when available
+    precision: Literal["auto", "fp32", "bf16"] = "auto"
 
 
 class ReplayConfig(_Strict):

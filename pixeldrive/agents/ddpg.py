@@ -24,6 +24,7 @@ from .base import (
     clip_and_step,
     hard_update,
     make_optimizer,
+    resolve_precision,
     soft_update,
     td_loss,
 )
@@ -56,12 +57,15 @@ class DDPGAgent(Agent):
         self.ac = build_actor_critic(
             obs_shape,
             share_encoder=net.share_encoder,
-            batch_norm=net.batch_norm or critic.batch_norm,
+            batch_norm=net.batch_norm,
             twin=self.twin,
             width=net.width,
             features=net.features,
             hidden=net.hidden,
             state_hidden=net.state_hidden,
+            critic_hidden=critic.hidden,
+            critic_batch_norm=critic.batch_norm,
+            precision=resolve_precision(net.precision, device),
         ).to(self.device)
         self.target = deepcopy(self.ac)
         self.target.requires_grad_(False)
@@ -88,9 +92,11 @@ class DDPGAgent(Agent):
 
     @torch.no_grad()
     def policy(self, obs: np.ndarray) -> np.ndarray:
-        self.ac.actor.eval()
-        a = self.ac.actor(self._obs_tensor(obs))[0].cpu().numpy()
-        self.ac.actor.train()
+        actor = self.ac.actor
+        was_training = actor.training
+        actor.eval()
+        a = actor(self._obs_tensor(obs))[0].float().cpu().numpy()
+        actor.train(was_training)
         return a
 
     def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:

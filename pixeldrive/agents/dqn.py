@@ -23,6 +23,7 @@ from .base import (
     clip_and_step,
     hard_update,
     make_optimizer,
+    resolve_precision,
     soft_update,
     td_loss,
 )
@@ -53,6 +54,7 @@ class DQNAgent(Agent):
             features=net.features,
             hidden=net.hidden if net.dueling else None,
             state_hidden=net.state_hidden,
+            precision=resolve_precision(net.precision, device),
         ).to(self.device)
         self.target = deepcopy(self.online)
         self.target.requires_grad_(False)
@@ -73,9 +75,10 @@ class DQNAgent(Agent):
 
     @torch.no_grad()
     def q_values(self, obs: np.ndarray) -> np.ndarray:
+        was_training = self.online.training
         self.online.eval()
-        q = self.online(self._obs_tensor(obs))[0].cpu().numpy()
-        self.online.train()
+        q = self.online(self._obs_tensor(obs))[0].float().cpu().numpy()
+        self.online.train(was_training)
         return q
 
     def act(self, obs: np.ndarray, explore: bool) -> int:
