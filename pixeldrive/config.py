@@ -10,6 +10,7 @@ the reason.
 
 from __future__ import annotations
 
+import re
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
@@ -45,6 +46,7 @@ def parse_seed_list(value: int | str | list[int]) -> list[int | str]:
 
     if isinstance(value, bool):
         raise ValueError("track seeds must be integers, not a boolean")
+    max_seeds = 100_000
     if isinstance(value, int):
         return [value]
     if isinstance(value, list):
@@ -63,6 +65,8 @@ def parse_seed_list(value: int | str | list[int]) -> list[int | str]:
             a, b = int(lo), int(hi)
             if b < a:
                 raise ValueError(f"range {part!r} runs backwards")
+            if b - a >= max_seeds:
+                raise ValueError(f"range {part!r} holds more than {max_seeds:,} tracks")
             out.extend(range(a, b + 1))
         else:
             out.append(int(part))
@@ -97,7 +101,7 @@ class EnvConfig(_Strict):
     stuck_steps: int = Field(50, ge=1)
     discrete: DiscreteConfig = Field(default_factory=DiscreteConfig)
 
-    @field_validator("track_seeds", "eval_track_seeds")
+    @field_validator("track_seeds", "eval_track_seeds", mode="before")
     @classmethod
     def _seeds(cls, v: Any) -> Any:
         parse_seed_list(v)
@@ -145,11 +149,19 @@ class StrategyConfig(_Strict):
     dt: float = Field(1.0, gt=0.0)
 
     @model_validator(mode="after")
-    def _exp_decay(self) -> StrategyConfig:
+    def _consistent(self) -> StrategyConfig:
         if self.epsilon_decay_method == "exponential" and not 0 < self.epsilon_decay <= 1:
             raise ValueError("epsilon_decay: an exponential decay is a factor in (0, 1]")
         if self.min_epsilon > self.epsilon:
-            raise ValueError("min_epsilon is larger than epsilon")
+            raise ValueError("min_epsilon: larger than epsilon")
+        for name in ("theta", "sigma"):
+            values = getattr(self, name)
+            values = values if isinstance(values, tuple) else (values,)
+            if any(v < 0 for v in values):
+                raise ValueError(f"{name}: must not be negative, got {getattr(self, name)}")
+        thetas = self.theta if isinstance(self.theta, tuple) else (self.theta,)
+        if self.method == "ornstein_uhlenbeck" and any(t * self.dt >= 2 for t in thetas):
+            raise ValueError("theta: theta·dt of 2 or more makes the OU process diverge")
         return self
 
 
@@ -219,6 +231,8 @@ class TrainConfig(_Strict):
             if self.strategy.method != "epsilon_greedy":
                 fail("strategy.method", f"{self.strategy.method} noise is for continuous "
                      f"actions; {self.algorithm} needs epsilon_greedy")
+            if self.strategy.epsilon > 1:
+                fail("strategy.epsilon", "epsilon-greedy takes a probability, at most 1")
             if self.actor_optimizer or self.critic_optimizer:
                 fail("actor_optimizer", f"{self.algorithm} takes `optimizer`, not actor/critic ones")
             if self.algorithm == "d3qn" and not self.network.dueling:
@@ -255,8 +269,17 @@ class TrainConfig(_Strict):
                 "critic": self.critic_optimizer or OptimizerConfig(learning_rate=1e-3)}
 
 
+_UNION_TAGS = {"int", "float", "str", "bool", "list[int]", "tuple[float,float,float]",
+               "DiscreteConfig", "NetworkConfig", "OptimizerConfig", "DemonstrationConfig",
+               "none", "None"}
+
+
 def _format_loc(loc: tuple) -> str:
-    return ".".join(str(p) for p in loc if not str(p).startswith("function-")) or "(top level)"
+    """`env.track_seeds`, not pydantic's `env.track_seeds.int` (its union member tags)."""
+    parts = [str(p) for p in loc if not str(p).startswith("function-")]
+    while len(parts) > 1 and (parts[-1] in _UNION_TAGS or "[" in parts[-1]):
+        parts.pop()
+    return ".".join(parts) or "(top level)"
 
 
 def validate_config(data: Any, source: str = "<config>") -> TrainConfig:
@@ -273,8 +296,11 @@ def validate_config(data: Any, source: str = "<config>") -> TrainConfig:
         if msg.startswith("Value error, "):
             msg = msg[len("Value error, "):]
             # model-level checks name their own field before a colon
-            if loc == "(top level)" and ": " in msg:
-                loc, msg = msg.split(": ", 1)
+            named = re.match(r"([a-z_][a-z0-9_.]*): (.*)", msg, re.S)
+            if named:
+                field = named.group(1)
+                loc = field if loc == "(top level)" else f"{loc}.{field}"
+                msg = named.group(2)
         if err.get("type") == "extra_forbidden":
             msg = "unknown field (a typo? see configs/ for the fields a config can have)"
         raise ConfigError(source, loc, msg) from None
@@ -313,9 +339,13 @@ def load_config(name_or_path: str | Path, overrides: dict[str, Any] | None = Non
             raise ConfigError(str(name_or_path), "(name)",
                               f"not a file and not a preset; presets: {', '.join(PRESETS)}")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as exc:
         raise ConfigError(str(path), "(syntax)", f"not valid YAML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(str(path), "(file)", f"not UTF-8 text: {exc}") from None
+    except OSError as exc:
+        raise ConfigError(str(path), "(file)", f"cannot read it: {exc}") from None
     if data is None:
         data = {}
     for key, value in (overrides or {}).items():

@@ -48,9 +48,9 @@ def evaluate(env: gym.Env, act: Callable[[np.ndarray], Any], episodes: int,
             row["speed_vs_expert"] = row["mean_speed"] / ref if ref > 0 else 0.0
         rows.append(row)
 
-    def mean(key: str) -> float:
+    def mean(key: str) -> float | None:
         vals = [r[key] for r in rows if key in r]
-        return float(np.mean(vals)) if vals else float("nan")
+        return float(np.mean(vals)) if vals else None  # None, not NaN: strict JSON has no NaN
 
     return {
         "episodes": episodes, "mean_return": mean("return"), "mean_progress": mean("progress"),

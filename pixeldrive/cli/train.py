@@ -167,12 +167,14 @@ def run_eval(args: argparse.Namespace) -> int:
                       difficulty=cfg.env.difficulty, action_repeat=cfg.env.action_repeat)
     result["checkpoint"] = str(ckpt)
     if args.json:
-        print(json.dumps(result))
+        print(json.dumps(result, allow_nan=False))
     else:
         for k in ("episodes", "mean_return", "mean_progress", "lap_completion_rate",
                   "mean_speed", "off_track_rate", "speed_vs_expert"):
-            console.print(f"{k:>20}: {result[k]:.3f}" if isinstance(result[k], float)
-                          else f"{k:>20}: {result[k]}")
+            value = result[k]
+            shown = f"{value:.3f}" if isinstance(value, float) else "n/a" if value is None \
+                else str(value)
+            console.print(f"{k:>20}: {shown}")
     return 0
 
 

@@ -230,3 +230,30 @@ def test_corrupted_yaml_files_raise_only_config_errors(tmp_path: Path, case: tup
         load_config(path)
     except ConfigError as err:
         assert err.source == str(path) and str(path) in str(err)
+
+
+@pytest.mark.parametrize("override,field", [
+    ({"env.track_seeds": True}, "env.track_seeds"),
+    ({"env.track_seeds": "0-10000000000"}, "env.track_seeds"),
+    ({"strategy.epsilon": 2.0}, "strategy.epsilon"),
+])
+def test_values_that_would_fail_later_are_refused_up_front(override, field):
+    with pytest.raises(ConfigError) as exc:
+        load_config("dqn", override)
+    assert exc.value.field == field
+
+
+def test_ou_parameters_are_checked_where_they_are_written():
+    with pytest.raises(ConfigError) as exc:
+        load_config("ddpg", {"strategy.theta": [3.0, 1.0, 1.0]})
+    assert exc.value.field == "strategy.theta"
+    with pytest.raises(ConfigError) as exc:
+        load_config("ddpg", {"strategy.sigma": -0.1})
+    assert exc.value.field == "strategy.sigma"
+
+
+def test_a_config_that_is_not_utf8_is_a_config_error(tmp_path):
+    bad = tmp_path / "latin1.yaml"
+    bad.write_bytes("algorithm: dqn # caf\xe9\n".encode("latin-1"))
+    with pytest.raises(ConfigError, match="UTF-8"):
+        load_config(bad)
