@@ -108,6 +108,10 @@ class LaneSettings:
     starts: int = 3  # distinct search results refined at most ...
     convincing: float = 0.7  # ... until one fits with this confidence
     iterations: int = 5  # Gauss–Newton steps per start
+
+    def __post_init__(self) -> None:
+        if isinstance(self.marks, dict):  # as a game profile's YAML gives it
+            object.__setattr__(self, "marks", MarkSettings(**self.marks))
     min_extent: float = 4.0  # m along the road the fitted marks must span, twice for full
 
 

@@ -31,6 +31,7 @@ class MarkSettings:
     line_threshold: float = 1.0  # top-hat response (z units) that counts as paint
     edge_threshold: float = 6.0  # gradient (z units per metre) that counts as an edge
     texture_factor: float = 3.0  # ... and at least this many times the response's 90th pct
+    edge_texture_factor: float = 3.0  # the same for edges
     max_far: float = 24.0  # metres ahead beyond which nothing is taken
 
 
@@ -100,7 +101,7 @@ class MarkFinder:
             pad = kern.shape[0]
             a, b = max(0, r0 - pad), min(z.shape[0], r1 + pad)
             th[r0:r1] = cv2.morphologyEx(z[a:b], cv2.MORPH_TOPHAT, kern)[r0 - a:r1 - a]
-        rows, cols = self._outliers(th, inner, s.line_threshold)
+        rows, cols = self._outliers(th, inner, s.line_threshold, s.texture_factor)
         x = g.x_max - (rows + 0.5) * g.res
         y = g.y_max - (cols + 0.5) * g.res
         w = np.minimum(th[rows, cols], 4.0)
@@ -110,16 +111,16 @@ class MarkFinder:
         d_col = cv2.Sobel(sm, cv2.CV_32F, 1, 0, ksize=3) / (8 * g.res)
         d_row = cv2.Sobel(sm, cv2.CV_32F, 0, 1, ksize=3) / (8 * g.res)
         mag = np.hypot(d_col, d_row)
-        er, ec = self._outliers(mag, inner_edge, s.edge_threshold)
+        er, ec = self._outliers(mag, inner_edge, s.edge_threshold, s.edge_texture_factor)
         m = np.maximum(mag[er, ec], 1e-6)
         # grid columns run towards −y and rows towards −x
         egx, egy = -d_row[er, ec] / m, -d_col[er, ec] / m
         return Marks(x, y, w, g.x_max - (er + 0.5) * g.res, g.y_max - (ec + 0.5) * g.res,
                      np.minimum(m / s.edge_threshold, 3.0), egx, egy)
 
-    def _outliers(self, resp: np.ndarray, where: np.ndarray, floor: float):
+    def _outliers(self, resp: np.ndarray, where: np.ndarray, floor: float, factor: float):
         vals = resp[where]
         bar = floor
         if vals.size:
-            bar = max(bar, self.settings.texture_factor * float(np.percentile(vals, 90)))
+            bar = max(bar, factor * float(np.percentile(vals, 90)))
         return np.nonzero(where & (resp > bar))

@@ -81,7 +81,7 @@ def ground_canvas(seed: int = 0) -> np.ndarray:
 
 
 def road_canvas(track_pos: float, angle: float, half_width: float = 5.0, seed: int = 0,
-                dashed: bool = True, road_value: int = 62) -> np.ndarray:
+                dashed: bool = True, road_value: int = 62, lines: bool = True) -> np.ndarray:
     """Ground canvas with a straight road: the car (at the canvas origin, facing +x) sits
     `track_pos` half widths left of the road centre, heading `angle` rad left of the road."""
     g = ground_canvas(seed)
@@ -102,6 +102,8 @@ def road_canvas(track_pos: float, angle: float, half_width: float = 5.0, seed: i
         cv2.fillConvexPoly(g, px(quad), value, cv2.LINE_AA, 4)
 
     band(-half_width, half_width, road_value)
+    if not lines:
+        return g
     for off in (-(half_width - 0.35), half_width - 0.35):
         band(off - 0.2, off + 0.2, 235)
     if dashed:

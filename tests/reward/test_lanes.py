@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from conftest import ground_canvas, project_canvas, road_canvas, sim_pose
 
-from pixeldrive.reward import LaneDetector, PinholeCamera, RoadModel, ViewMask
+from pixeldrive.reward import LaneDetector, LaneSettings, PinholeCamera, RoadModel, ViewMask
 from pixeldrive.sim import Camera, CameraSpec, get_scene
 
 
@@ -131,3 +131,16 @@ def test_hud_overlay_is_masked_out():
     assert got.confidence > 0.5
     assert got.track_pos == pytest.approx(ref.track_pos, abs=0.02)
     assert got.angle == pytest.approx(ref.angle, abs=math.radians(0.5))
+
+
+def test_a_road_without_paint_is_found_by_its_edges():
+    bare = RoadModel(line_offsets=(), line_weights=(), edges=((5.0, 1), (-5.0, -1)))
+    det = LaneDetector(road=bare, settings=LaneSettings(
+        marks={"edge_threshold": 3.0, "edge_texture_factor": 2.0}))
+    for track_pos, angle in ((0.0, 0.0), (0.4, 0.15), (-0.5, -0.2), (0.8, 0.3)):
+        e = det.detect(project_canvas(road_canvas(track_pos, angle, lines=False)))
+        assert e.confidence > 0.6 and e.lines == 0 and e.edges == 2
+        assert e.track_pos == pytest.approx(track_pos, abs=0.03)
+        assert e.angle == pytest.approx(angle, abs=math.radians(1.0))
+    # with thresholds this low, grass alone offers an edge or two: never enough to be used
+    assert det.detect(project_canvas(ground_canvas(4))).confidence < 0.5
