@@ -95,7 +95,9 @@ class EnvConfig(_Strict):
     size: int = Field(128, ge=16, le=512)
     stack: int = Field(4, ge=1, le=16)
     action_repeat: int = Field(5, ge=1, le=50)
-    reward: Literal["torcs", "progress"] = "torcs"
+    # estimated: the reward (and episode ends) read off the frames by pixeldrive.reward's
+    # RewardEstimator, the sim's own reward hidden (it stays in info["true_reward"])
+    reward: Literal["torcs", "progress", "estimated"] = "torcs"
     start: Literal["grid", "random"] = "random"
     offroad_grace: int = Field(0, ge=0)
     stuck_steps: int = Field(50, ge=1)
@@ -256,6 +258,8 @@ class TrainConfig(_Strict):
                  f"field; use at least {MIN_PIXEL_SIZE}")
         if self.env.obs_type == "state" and self.env.source != "sim":
             fail("env.obs_type", "the state observation exists only for the built-in sim")
+        if self.env.reward != "torcs" and self.env.source != "sim":
+            fail("env.reward", "other envs bring their own reward; only the sim's can be chosen")
         rm = self.replay_memory
         if rm.mode != "online" and rm.sample_size > rm.memory_size:
             fail("replay_memory.sample_size", f"{rm.sample_size} is more than memory_size "

@@ -17,12 +17,21 @@ def make_env(cfg: EnvConfig, discrete: bool, max_steps: int, evaluation: bool = 
     if cfg.source == "sim":
         seeds = track_seeds if track_seeds is not None else parse_seed_list(
             cfg.eval_track_seeds if evaluation else cfg.track_seeds)
+        # evaluation always scores with the sim's true reward
+        estimated = cfg.reward == "estimated" and not evaluation
+        if estimated and cfg.obs_type == "state" and render_mode is None:
+            render_mode = "rgb_array"  # the estimator needs pictures the state lacks
         env: gym.Env = RaceEnv(
             track_seed=seeds, difficulty=cfg.difficulty, obs_type=cfg.obs_type, size=cfg.size,
             stack=cfg.stack, camera=cfg.camera, action_repeat=cfg.action_repeat,
-            max_steps=max_steps, reward=cfg.reward, start="grid" if evaluation else cfg.start,
-            offroad_grace=cfg.offroad_grace, stuck_steps=cfg.stuck_steps,
-            render_mode=render_mode)
+            max_steps=max_steps, reward="torcs" if cfg.reward == "estimated" else cfg.reward,
+            start="grid" if evaluation else cfg.start, offroad_grace=cfg.offroad_grace,
+            stuck_steps=cfg.stuck_steps, render_mode=render_mode)
+        if estimated:
+            from ..reward import EstimatedReward
+
+            env = EstimatedReward(env, source="render" if cfg.obs_type == "state"
+                                  else "observation")
     else:
         env_id = cfg.source.split(":", 1)[1]
         try:

@@ -257,3 +257,20 @@ def test_a_config_that_is_not_utf8_is_a_config_error(tmp_path):
     bad.write_bytes("algorithm: dqn # caf\xe9\n".encode("latin-1"))
     with pytest.raises(ConfigError, match="UTF-8"):
         load_config(bad)
+
+
+def test_estimated_reward_hides_the_sims_reward_in_training_only():
+    from pixeldrive.envs.factory import make_env
+    from pixeldrive.reward import EstimatedReward
+
+    cfg = load_config("td3", {"env.reward": "estimated", "env.track_seeds": "oval"})
+    train_env = make_env(cfg.env, False, 50)
+    assert isinstance(train_env, EstimatedReward)
+    train_env.reset(seed=0)
+    _, reward, _, _, info = train_env.step([0.0, 1.0, 0.0])
+    assert "true_reward" in info and reward == info["estimated"].reward
+    eval_env = make_env(cfg.env, False, 50, evaluation=True)
+    assert not isinstance(eval_env, EstimatedReward)
+    with pytest.raises(ConfigError) as exc:
+        load_config("dqn", {"env.reward": "estimated", "env.source": "gym:CarRacing-v3"})
+    assert exc.value.field == "env.reward"
