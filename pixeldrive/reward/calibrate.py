@@ -111,7 +111,7 @@ def jitter(frame: np.ndarray, rng: np.random.Generator, gain: tuple[float, float
 def fit_calibration(seeds: Sequence[int], steps: int, seed: int = 0,
                     estimator_factory: Callable | None = None) -> SpeedCalibration:
     """Fit m/s = scale·v + bias (v the geometric flow speed) on the frames with flow, and
-    the frame-difference fallback on all frames."""
+    the frame-difference fallback (m/s = scale·change) on all frames."""
     from .estimator import RewardEstimator
 
     rng = np.random.default_rng(seed)
@@ -129,8 +129,9 @@ def fit_calibration(seeds: Sequence[int], steps: int, seed: int = 0,
     r = np.array(rows, np.float64)
     flow = r[:, 2] > 0
     fs, fb = fit_linear(r[flow, 0], r[flow, 3])
-    # the fallback stands in for failed flow: fit it on every frame, where the truth is known
-    cs, cb = fit_linear(r[:, 1], r[:, 3])
+    # the fallback stands in for failed flow: fit it on every frame, where the truth is
+    # known, and through the origin, so that a picture that does not change reads as still
+    cs, cb = fit_linear(r[:, 1], r[:, 3], through_origin=True)
     return SpeedCalibration(round(fs, 4), round(fb, 4), round(cs, 3), round(cb, 3))
 
 

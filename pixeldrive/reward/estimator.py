@@ -26,7 +26,7 @@ from .speedometer import SpeedometerReader
 # fit by `python -m pixeldrive.reward.calibrate --seeds 0-99 --steps 60` (chase camera,
 # 128 px): the flow is metric by construction, so its fit is close to the identity
 SIM_SPEED_CALIBRATION = SpeedCalibration(flow_scale=1.0005, flow_bias=0.0286,
-                                         change_scale=39.383, change_bias=3.556)
+                                         change_scale=49.838, change_bias=0.0)
 
 RewardFormula = Callable[[float, float, float], float]  # (speed/unit, angle, track_pos)
 
@@ -47,9 +47,9 @@ FORMULAS: dict[str, RewardFormula] = {"torcs": torcs_formula, "progress": progre
 @dataclass(frozen=True)
 class Estimate:
     """What one frame says. `speed` m/s (calibrated), `track_pos` +1 left edge / −1 right
-    edge, `angle` rad (car minus road heading, positive = pointing left, continuous over
-    turns), `confidence` of this frame's lane fit in [0, 1], `reward` by the configured
-    formula, and the episode-end flags."""
+    edge, `angle` rad (car minus road heading, positive = pointing left, tracked through
+    ±90° and wrapped to (−π, π]), `confidence` of this frame's lane fit in [0, 1], `reward`
+    by the configured formula, and the episode-end flags."""
 
     speed: float
     track_pos: float
@@ -171,6 +171,8 @@ class RewardEstimator:
                             ("work_width", work_width)):
             if int(value) < 1:
                 raise ValueError(f"{name} must be at least 1, got {value}")
+        if isinstance(terminate_on, str):
+            terminate_on = (terminate_on,)
         bad = set(terminate_on) - {"off_road", "stuck", "reversed"}
         if bad:
             raise ValueError(f"terminate_on may name 'off_road', 'stuck', 'reversed'; got "

@@ -153,6 +153,7 @@ class LaneDetector:
         self.settings = settings or LaneSettings()
         self.marks = MarkFinder(self.grid, self.settings.marks)
         self._views: dict[tuple[int, int], BirdsEye] = {}
+        self._coarse_pts: dict[int, tuple | None] = {}
         step = max(float(self.settings.angle_step_deg), 0.5)
         self._thetas = np.radians(np.arange(-90.0, 90.0, step))
         edges = self.road.edge_list()
@@ -357,17 +358,17 @@ class LaneDetector:
         return diff if self.road.contrast == "darker" else -diff
 
     def _coarse(self, be: BirdsEye):
+        """Ground coordinates and grid indices of every 0.4 m of the valid view, or None."""
         key = id(be)
-        cache = getattr(self, "_coarse_cache", {})
-        if key not in cache:
+        if key not in self._coarse_pts:
             step = max(1, int(round(0.4 / self.grid.res)))
             rows, cols = np.nonzero(be.valid[::step, ::step])
             rows, cols = rows * step, cols * step
             g = self.grid
-            cache[key] = (g.x_max - (rows + 0.5) * g.res, g.y_max - (cols + 0.5) * g.res,
-                          rows, cols) if len(rows) else None
-            self._coarse_cache = cache
-        return cache[key]
+            self._coarse_pts[key] = (g.x_max - (rows + 0.5) * g.res,
+                                     g.y_max - (cols + 0.5) * g.res,
+                                     rows, cols) if len(rows) else None
+        return self._coarse_pts[key]
 
     def _confidence(self, found: np.ndarray, support: float, resid: float,
                     contrast: float) -> float:

@@ -38,7 +38,7 @@ class SpeedCalibration:
 
     flow_scale: float = 1.0
     flow_bias: float = 0.0
-    change_scale: float = 20.0
+    change_scale: float = 50.0  # the sim's order of magnitude; refit for a game
     change_bias: float = 0.0
 
 
@@ -53,10 +53,13 @@ class SpeedEstimate:
     motion: tuple[float, float] = (0.0, 0.0)  # the car's (forward, left) m since the last frame
 
 
-def fit_linear(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
-    """Least-squares (scale, bias) of y ≈ scale·x + bias."""
-    a = np.c_[np.asarray(x, np.float64), np.ones(len(x))]
-    sol, *_ = np.linalg.lstsq(a, np.asarray(y, np.float64), rcond=None)
+def fit_linear(x: np.ndarray, y: np.ndarray, through_origin: bool = False
+               ) -> tuple[float, float]:
+    """Least-squares (scale, bias) of y ≈ scale·x + bias (bias 0 `through_origin`)."""
+    x, y = np.asarray(x, np.float64), np.asarray(y, np.float64)
+    if through_origin:
+        return float((x * y).sum() / max(float((x * x).sum()), 1e-12)), 0.0
+    sol, *_ = np.linalg.lstsq(np.c_[x, np.ones(len(x))], y, rcond=None)
     return float(sol[0]), float(sol[1])
 
 
@@ -311,12 +314,6 @@ def _tensors(img: np.ndarray, pts: np.ndarray, win: int) -> tuple[np.ndarray, np
     t = np.empty((len(pts), 2, 2))
     t[:, 0, 0], t[:, 1, 1], t[:, 0, 1], t[:, 1, 0] = xx, yy, xy, xy
     return t / tr[:, None, None] + 0.02 * np.eye(2), lam_min / np.maximum(tr - lam_min, 1e-6)
-
-
-def _project(inv: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """Ground points (N, 2) → image pixels through the ground→image homography."""
-    p = np.c_[g, np.ones(len(g))] @ inv.T
-    return p[:, :2] / p[:, 2:3]
 
 
 def _jacobian(inv: np.ndarray, g: np.ndarray) -> np.ndarray:

@@ -104,6 +104,7 @@ def test_flat_frames_fall_back_to_frame_differencing():
 def test_fit_linear_recovers_coefficients():
     x = np.linspace(0, 30, 50)
     assert fit_linear(x, 1.5 * x - 2.0) == pytest.approx((1.5, -2.0))
+    assert fit_linear(x, 3.0 * x, through_origin=True) == pytest.approx((3.0, 0.0))
 
 
 def test_bad_arguments():
