@@ -13,12 +13,13 @@ seeds 0–99). Every step is rendered through three views and each goes to its o
 Reported per view: Spearman ρ of estimated against true speed; lateral offset MAE (road
 half-widths) and heading MAE (degrees) over the frames where the lane fit is confident,
 and the share of on-road frames that are confident; Pearson r of estimated against true
-reward (the TORCS formula with −20 once off the road, on the same off-road rule), over all
-frames and over on-road frames; precision, recall and F1 of off-road and of stuck
-detection (stuck: under 1 m/s for `--stuck-frames` frames in a row, truth and estimate
-alike).
+reward (the TORCS formula, −20 when off the road or stuck by the rules below, as Race-v0
+gives on the step that ends there), over all frames and over the frames that are on the
+road and moving by both; precision, recall and F1 of off-road detection (off the road for
+`--offroad-frames` frames in a row) and of stuck detection (under 1 m/s for
+`--stuck-frames` frames in a row), truth and estimate alike.
 
-    python benchmarks/reward_accuracy.py [--seeds 5000-5009] [--steps 400] [--out PATH]
+    python benchmarks/reward_accuracy.py [--seeds 5000-5009] [--steps 300] [--out PATH]
 """
 
 from __future__ import annotations
@@ -115,7 +116,7 @@ def score(rows: dict[str, np.ndarray], stuck_frames: int, offroad_frames: int) -
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--seeds", type=seed_range, default=seed_range("5000-5009"))
-    p.add_argument("--steps", type=int, default=400, help="steps driven per track")
+    p.add_argument("--steps", type=int, default=300, help="steps driven per track")
     p.add_argument("--stuck-frames", type=int, default=20)
     p.add_argument("--offroad-frames", type=int, default=1)
     p.add_argument("--seed", type=int, default=0, help="seed of the driver's noise")
