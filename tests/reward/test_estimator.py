@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import ground_canvas, project_canvas, road_canvas, sim_pose
+from reward_frames import ground_canvas, project_canvas, road_canvas, sim_pose
 
 from pixeldrive.reward import (
     Estimate,

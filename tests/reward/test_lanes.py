@@ -3,7 +3,7 @@ import math
 import cv2
 import numpy as np
 import pytest
-from conftest import ground_canvas, project_canvas, road_canvas, sim_pose
+from reward_frames import ground_canvas, project_canvas, road_canvas, sim_pose
 
 from pixeldrive.reward import LaneDetector, LaneSettings, PinholeCamera, RoadModel, ViewMask
 from pixeldrive.sim import Camera, CameraSpec, get_scene

@@ -3,7 +3,7 @@ import math
 import cv2
 import numpy as np
 import pytest
-from conftest import ground_canvas, project_canvas
+from reward_frames import ground_canvas, project_canvas
 
 from pixeldrive.reward import PixelChangeSpeed, SpeedCalibration, ViewMask, fit_linear
 from pixeldrive.sim import RaceSim

@@ -1,7 +1,7 @@
 import cv2
 import numpy as np
 import pytest
-from conftest import project_canvas, road_canvas
+from reward_frames import project_canvas, road_canvas
 
 from pixeldrive.reward import RewardEstimator, SpeedometerReader
 
