@@ -260,6 +260,9 @@ class TrainConfig(_Strict):
             fail("env.obs_type", "the state observation exists only for the built-in sim")
         if self.env.reward != "torcs" and self.env.source != "sim":
             fail("env.reward", "other envs bring their own reward; only the sim's can be chosen")
+        if self.env.reward == "estimated" and self.env.camera == "topdown":
+            fail("env.reward", "the estimator reads perspective views; use the chase or driver "
+                 "camera")
         rm = self.replay_memory
         if rm.mode != "online" and rm.sample_size > rm.memory_size:
             fail("replay_memory.sample_size", f"{rm.sample_size} is more than memory_size "

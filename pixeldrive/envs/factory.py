@@ -28,9 +28,11 @@ def make_env(cfg: EnvConfig, discrete: bool, max_steps: int, evaluation: bool = 
             start="grid" if evaluation else cfg.start, offroad_grace=cfg.offroad_grace,
             stuck_steps=cfg.stuck_steps, render_mode=render_mode)
         if estimated:
-            from ..reward import EstimatedReward
+            from ..reward import EstimatedReward, RewardEstimator
 
-            env = EstimatedReward(env, source="render" if cfg.obs_type == "state"
+            estimator = RewardEstimator(camera=cfg.camera, stuck_frames=cfg.stuck_steps,
+                                        offroad_frames=cfg.offroad_grace + 1)
+            env = EstimatedReward(env, estimator, source="render" if cfg.obs_type == "state"
                                   else "observation")
     else:
         env_id = cfg.source.split(":", 1)[1]
