@@ -71,7 +71,8 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 import pixeldrive
 from models import MnihEncoder, build_q_network
-from pixeldrive.config import TrainConfig, load_config
+from pixeldrive.agents.base import make_optimizer, resolve_precision
+from pixeldrive.config import OptimizerConfig, TrainConfig, load_config
 from pixeldrive.envs.factory import make_env
 from pixeldrive.envs.wrappers import Discretize1053
 from pixeldrive.train import Trainer
@@ -100,7 +101,7 @@ def config(args: argparse.Namespace, total_steps: int) -> TrainConfig:
         "strategy.epsilon": 1.0, "strategy.min_epsilon": 0.05,
         "strategy.epsilon_decay": 0.95 / args.explore_steps, "seed": 0,
         "optimizer.learning_rate": 1e-4, "loss": "huber", "clip_grad_norm": 10.0,
-        "discount_factor": 0.99,
+        "discount_factor": 0.99, "network.precision": args.precision,
     })
 
 
@@ -126,11 +127,20 @@ def ms(times: list[float]) -> dict[str, float]:
 
 # -- the compute floor --------------------------------------------------------------------
 
-def floor(repeats: int) -> dict[str, Any]:
+def floor_net(precision: str, plain: bool = False):
+    """The network ours trains (at `precision`, with our optimizer), or with `plain` the
+    float32 network with torch's default Adam: the floor as the issue states it."""
     torch.manual_seed(0)
-    net = build_q_network((4, 128, 128), 1053)
-    target = build_q_network((4, 128, 128), 1053).requires_grad_(False)
-    opt = torch.optim.Adam(net.parameters(), lr=1e-4)
+    p = "fp32" if plain else resolve_precision(precision, "cpu")
+    net = build_q_network((4, 128, 128), 1053, precision=p)
+    target = build_q_network((4, 128, 128), 1053, precision=p).requires_grad_(False)
+    opt = (torch.optim.Adam(net.parameters(), lr=1e-4) if plain
+           else make_optimizer(net.parameters(), OptimizerConfig(learning_rate=1e-4)))
+    return net, target, opt
+
+
+def floor(repeats: int, precision: str, plain: bool = False) -> dict[str, Any]:
+    net, target, opt = floor_net(precision, plain)
     obs = torch.randint(0, 256, (BATCH, 4, 128, 128), dtype=torch.uint8)
     next_obs = torch.randint(0, 256, (BATCH, 4, 128, 128), dtype=torch.uint8)
 
@@ -300,14 +310,11 @@ def run_sb3(args: argparse.Namespace, steps: int,
             "q_net_parameters": sb3_params}
 
 
-def paired(keep: dict[str, Callable[[], Any]], repeats: int) -> dict[str, Any]:
+def paired(keep: dict[str, Callable[[], Any]], repeats: int, precision: str) -> dict[str, Any]:
     """One update of each side and one floor step, interleaved, `repeats` times (the order
     rotating): a change in machine load then falls on all of them alike, and the ratios are
     medians of ratios within a round."""
-    torch.manual_seed(0)
-    net = build_q_network((4, 128, 128), 1053)
-    target = build_q_network((4, 128, 128), 1053).requires_grad_(False)
-    opt = torch.optim.Adam(net.parameters(), lr=1e-4)
+    net, target, opt = floor_net(precision)
     obs = torch.randint(0, 256, (BATCH, 4, 128, 128), dtype=torch.uint8)
     next_obs = torch.randint(0, 256, (BATCH, 4, 128, 128), dtype=torch.uint8)
 
@@ -380,6 +387,8 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1,
                     help="torch CPU threads for everything (0: torch's default)")
     ap.add_argument("--top", type=int, default=15, help="profile rows to print")
+    ap.add_argument("--precision", default="auto", choices=("auto", "fp32", "bf16"),
+                    help="our encoder's precision (network.precision); SB3 trains float32")
     ap.add_argument("--out", default="benchmarks/results/train_throughput.json")
     args = ap.parse_args()
     if args.threads:
@@ -395,7 +404,7 @@ def main() -> None:
         "load_average_before": load(),
         "config": {"env": "pixeldrive/Race-v0, 4x128x128 gray, track seed 0, Discretize1053",
                    "network": "MnihEncoder(4, 128, width 1, 512 features) + Linear(512, 1053)",
-                   "batch": BATCH, "train_every": TRAIN_EVERY, "buffer": args.buffer,
+                   "batch": BATCH, "precision": resolve_precision(args.precision, "cpu"), "train_every": TRAIN_EVERY, "buffer": args.buffer,
                    "learning_starts": args.learning_starts, "timed_steps": args.steps,
                    "rounds": args.rounds, "explore_steps": args.explore_steps,
                    "profile_steps": args.profile_steps},
@@ -406,7 +415,7 @@ def main() -> None:
     floors: list[dict[str, Any]] = []
 
     def measure_floor() -> None:
-        floors.append(floor(args.floor_repeats))
+        floors.append(floor(args.floor_repeats, args.precision))
         f = floors[-1]
         print(f"  floor: forward+backward+Adam {f['forward_backward_adam']['median_ms']:.1f} ms,"
               f" plus target forward {f['plus_target_forward']['median_ms']:.1f} ms (batch 32)")
@@ -437,8 +446,13 @@ def main() -> None:
     sb3 = results["sb3"] = combine(runs["sb3"], "train_call")
     fb = statistics.fmean(f["forward_backward_adam"]["mean_ms"] for f in floors)
     fbt = statistics.fmean(f["plus_target_forward"]["mean_ms"] for f in floors)
-    results["floor"] = {"forward_backward_adam_mean_ms": fb, "plus_target_forward_mean_ms": fbt,
-                        "measurements": floors}
+    plain = floor(args.floor_repeats, "fp32", plain=True)
+    results["floor"] = {"precision": resolve_precision(args.precision, "cpu"),
+                        "forward_backward_adam_mean_ms": fb, "plus_target_forward_mean_ms": fbt,
+                        "measurements": floors, "fp32_plain_adam": plain}
+    print(f"  float32 floor with torch's default Adam: "
+          f"{plain['forward_backward_adam']['median_ms']:.1f} ms "
+          f"(+ target forward {plain['plus_target_forward']['median_ms']:.1f} ms)")
     per_update = ours["update_and_sample_mean_ms"]
     ratios = {
         "ours_update_vs_forward_backward_adam": per_update / fb,
@@ -462,7 +476,7 @@ def main() -> None:
         print(f"  {k:40s} {v:6.3f}")
 
     if args.paired_repeats:
-        results["paired"] = pr = paired(keep, args.paired_repeats)
+        results["paired"] = pr = paired(keep, args.paired_repeats, args.precision)
         results["targets"]["paired_update_vs_floor_met"] = \
             pr["ratios"]["ours_update_vs_forward_backward_adam"] <= TARGET_UPDATE_VS_FLOOR
         print(f"paired, interleaved update calls ({args.paired_repeats} rounds), medians: ours "
