@@ -13,7 +13,7 @@ from __future__ import annotations
 import re
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, TypeVar
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
@@ -289,13 +289,17 @@ def _format_loc(loc: tuple) -> str:
     return ".".join(parts) or "(top level)"
 
 
-def validate_config(data: Any, source: str = "<config>") -> TrainConfig:
-    """Validate a mapping into a `TrainConfig`, raising `ConfigError` on the first problem."""
+M = TypeVar("M", bound=BaseModel)
+
+
+def validate_model(model: type[M], data: Any, source: str, fields_hint: str) -> M:
+    """Validate a mapping into `model`, raising `ConfigError` (source, field, reason) on the
+    first problem; `fields_hint` says where the valid fields are listed."""
     if not isinstance(data, dict):
         raise ConfigError(source, "(top level)", f"expected a mapping of fields, got "
                           f"{type(data).__name__}")
     try:
-        return TrainConfig.model_validate(data)
+        return model.model_validate(data)
     except ValidationError as exc:
         err = exc.errors()[0]
         loc = _format_loc(tuple(err.get("loc", ())))
@@ -309,8 +313,14 @@ def validate_config(data: Any, source: str = "<config>") -> TrainConfig:
                 loc = field if loc == "(top level)" else f"{loc}.{field}"
                 msg = named.group(2)
         if err.get("type") == "extra_forbidden":
-            msg = "unknown field (a typo? see configs/ for the fields a config can have)"
+            msg = f"unknown field (a typo? {fields_hint})"
         raise ConfigError(source, loc, msg) from None
+
+
+def validate_config(data: Any, source: str = "<config>") -> TrainConfig:
+    """Validate a mapping into a `TrainConfig`, raising `ConfigError` on the first problem."""
+    return validate_model(TrainConfig, data, source,
+                          "see configs/ for the fields a config can have")
 
 
 def preset_path(name: str) -> Path:

@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from .config import ConfigError
+from .config import ConfigError, validate_model
 
 GAMES_PACKAGE_DIR = "games"
 BUILTIN_GAME = "pixeldrive"
@@ -165,31 +165,10 @@ class GameProfile(_Strict):
         return kw
 
 
-def _loc(loc: tuple) -> str:
-    return ".".join(str(p) for p in loc if not str(p).startswith("function-")) or "(top level)"
-
-
 def validate_profile(data: Any, source: str = "<profile>") -> GameProfile:
     """A mapping → `GameProfile`, or `ConfigError` naming `source`, the field and the reason."""
-    if not isinstance(data, dict):
-        raise ConfigError(source, "(top level)",
-                          f"expected a mapping of fields, got {type(data).__name__}")
-    try:
-        return GameProfile.model_validate(data)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = _loc(tuple(err.get("loc", ())))
-        msg = str(err.get("msg", "invalid"))
-        if msg.startswith("Value error, "):
-            msg = msg[len("Value error, "):]
-            # model-level checks name their own field before the first colon
-            head, sep, rest = msg.partition(": ")
-            if sep and " " not in head:
-                loc = head if loc == "(top level)" else f"{loc}.{head}"
-                msg = rest
-        if err.get("type") == "extra_forbidden":
-            msg = "unknown field (a typo? see configs/games/pixeldrive.yaml for every field)"
-        raise ConfigError(source, loc, msg) from None
+    return validate_model(GameProfile, data, source,
+                          "see configs/games/pixeldrive.yaml for every field")
 
 
 def games_dir() -> Path:
