@@ -6,6 +6,8 @@ once and feed the same features to several heads.
 
 from __future__ import annotations
 
+import math
+
 import torch
 from torch import nn
 
@@ -90,15 +92,22 @@ class ActorHead(nn.Module):
     ``hidden`` is None. With ``batch_norm`` a BatchNorm1d sits before the last layer (on the
     hidden pre-activations, or on the input features when ``hidden`` is None). Steer is
     squashed with tanh into [-1, 1]; accel and brake with a sigmoid into [0, 1]. The last
-    layer starts with weights in +-3e-3, so a fresh actor steers near 0 and presses accel
-    and brake near 0.5.
+    layer starts with weights in +-3e-3 and its biases at ``initial_action`` (through the
+    inverse squashing), so a fresh actor steers near 0 and, by default, presses accel at
+    0.7 and brake at 0.05: with both pedals at 0.5 the brakes win and an untrained car
+    never moves, which starves exploration of anything to learn from.
 
     With batch norm the head needs a batch of at least 2 in train mode; act in eval mode.
     """
 
-    def __init__(self, features: int, hidden: int | None = 600, batch_norm: bool = False) -> None:
+    def __init__(self, features: int, hidden: int | None = 600, batch_norm: bool = False,
+                 initial_action: tuple[float, float, float] = (0.0, 0.7, 0.05)) -> None:
         super().__init__()
         _check_sizes("ActorHead", features=features, hidden=hidden)
+        steer0, accel0, brake0 = initial_action
+        if not (-1 < steer0 < 1 and 0 < accel0 < 1 and 0 < brake0 < 1):
+            raise ValueError(f"ActorHead initial_action must lie inside the action ranges "
+                             f"(open intervals), got {initial_action}")
         layers: list[nn.Module] = []
         size = features
         if hidden is not None:
@@ -111,6 +120,10 @@ class ActorHead(nn.Module):
         self.body = nn.Sequential(*layers)
         self.out = nn.Linear(size, ACTION_DIM)
         _init_small_uniform(self.out)
+        with torch.no_grad():
+            self.out.bias.copy_(torch.tensor([
+                math.atanh(steer0), math.log(accel0 / (1 - accel0)),
+                math.log(brake0 / (1 - brake0))]))
         self.in_features = features
         self.hidden = hidden
         self.batch_norm = batch_norm

@@ -61,9 +61,15 @@ def test_actor_head_shape_and_initial_middle(batch: int, hidden: int | None) -> 
     head = ActorHead(FEATURES, hidden=hidden)
     actions = head(torch.randn(batch, FEATURES))
     assert actions.shape == (batch, 3)
-    assert head.out.weight.abs().max() <= 3e-3 and head.out.bias.abs().max() <= 3e-3
-    middle = torch.tensor([0.0, 0.5, 0.5]).expand(batch, 3)
-    torch.testing.assert_close(actions, middle, atol=0.1, rtol=0)
+    assert head.out.weight.abs().max() <= 3e-3
+    # a fresh actor drives gently forward: steer 0, accel 0.7, brake 0.05
+    start = torch.tensor([0.0, 0.7, 0.05]).expand(batch, 3)
+    torch.testing.assert_close(actions, start, atol=0.1, rtol=0)
+    centred = ActorHead(FEATURES, hidden=hidden, initial_action=(0.0, 0.5, 0.5))
+    torch.testing.assert_close(centred(torch.randn(batch, FEATURES)),
+                               torch.tensor([0.0, 0.5, 0.5]).expand(batch, 3), atol=0.1, rtol=0)
+    with pytest.raises(ValueError, match="initial_action"):
+        ActorHead(FEATURES, hidden=hidden, initial_action=(0.0, 1.0, 0.0))
 
 
 @pytest.mark.parametrize("scale", [1e3, 1e6, 1e12, -1e12])
