@@ -127,8 +127,10 @@ def ms(times: list[float]) -> dict[str, float]:
 
 # -- the compute floor --------------------------------------------------------------------
 
-def floor_net(precision: str, plain: bool = False):
-    """The network ours trains (at `precision`, with our optimizer), or with `plain` the
+def floor_steps(precision: str, plain: bool = False) -> tuple[Callable[[], None],
+                                                               Callable[[], None]]:
+    """(forward+backward+step, the same plus the target's forward) on a ready batch of 32,
+    for the network ours trains (at `precision`, with our optimizer) or, with `plain`, the
     float32 network with torch's default Adam: the floor as the issue states it."""
     torch.manual_seed(0)
     p = "fp32" if plain else resolve_precision(precision, "cpu")
@@ -136,11 +138,6 @@ def floor_net(precision: str, plain: bool = False):
     target = build_q_network((4, 128, 128), 1053, precision=p).requires_grad_(False)
     opt = (torch.optim.Adam(net.parameters(), lr=1e-4) if plain
            else make_optimizer(net.parameters(), OptimizerConfig(learning_rate=1e-4)))
-    return net, target, opt
-
-
-def floor(repeats: int, precision: str, plain: bool = False) -> dict[str, Any]:
-    net, target, opt = floor_net(precision, plain)
     obs = torch.randint(0, 256, (BATCH, 4, 128, 128), dtype=torch.uint8)
     next_obs = torch.randint(0, 256, (BATCH, 4, 128, 128), dtype=torch.uint8)
 
@@ -149,11 +146,16 @@ def floor(repeats: int, precision: str, plain: bool = False) -> dict[str, Any]:
         net(obs).mean().backward()
         opt.step()
 
-    def dqn_step() -> None:
+    def with_target() -> None:
         with torch.no_grad():
             target(next_obs)
         train_step()
 
+    return train_step, with_target
+
+
+def floor(repeats: int, precision: str, plain: bool = False) -> dict[str, Any]:
+    train_step, dqn_step = floor_steps(precision, plain)
     out = {}
     for name, step in (("forward_backward_adam", train_step),
                        ("plus_target_forward", dqn_step)):
@@ -314,20 +316,7 @@ def paired(keep: dict[str, Callable[[], Any]], repeats: int, precision: str) -> 
     """One update of each side and one floor step, interleaved, `repeats` times (the order
     rotating): a change in machine load then falls on all of them alike, and the ratios are
     medians of ratios within a round."""
-    net, target, opt = floor_net(precision)
-    obs = torch.randint(0, 256, (BATCH, 4, 128, 128), dtype=torch.uint8)
-    next_obs = torch.randint(0, 256, (BATCH, 4, 128, 128), dtype=torch.uint8)
-
-    def train_step() -> None:
-        opt.zero_grad(set_to_none=True)
-        net(obs).mean().backward()
-        opt.step()
-
-    def with_target() -> None:
-        with torch.no_grad():
-            target(next_obs)
-        train_step()
-
+    train_step, with_target = floor_steps(precision)
     fns = {"pixeldrive": keep["pixeldrive"], "sb3": keep["sb3"], "floor": train_step,
            "floor_plus_target": with_target}
     names = list(fns)
