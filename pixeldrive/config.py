@@ -99,6 +99,7 @@ class EnvConfig(_Strict):
     # RewardEstimator, the sim's own reward hidden (it stays in info["true_reward"])
     reward: Literal["torcs", "progress", "estimated"] = "torcs"
     start: Literal["grid", "random"] = "random"
+    start_speed: float = Field(0.0, ge=0.0, le=60.0)  # m/s at reset in training (eval: 0)
     offroad_grace: int = Field(0, ge=0)
     stuck_steps: int = Field(50, ge=1)
     discrete: DiscreteConfig = Field(default_factory=DiscreteConfig)

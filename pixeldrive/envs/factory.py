@@ -25,7 +25,8 @@ def make_env(cfg: EnvConfig, discrete: bool, max_steps: int, evaluation: bool = 
             track_seed=seeds, difficulty=cfg.difficulty, obs_type=cfg.obs_type, size=cfg.size,
             stack=cfg.stack, camera=cfg.camera, action_repeat=cfg.action_repeat,
             max_steps=max_steps, reward="torcs" if cfg.reward == "estimated" else cfg.reward,
-            start="grid" if evaluation else cfg.start, offroad_grace=cfg.offroad_grace,
+            start="grid" if evaluation else cfg.start,
+            start_speed=0.0 if evaluation else cfg.start_speed, offroad_grace=cfg.offroad_grace,
             stuck_steps=cfg.stuck_steps, render_mode=render_mode)
         if estimated:
             from ..reward import EstimatedReward, RewardEstimator

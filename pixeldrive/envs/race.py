@@ -70,6 +70,7 @@ class RaceEnv(gym.Env):
         offroad_grace: env steps the car may stay off the road before the episode ends.
         stuck_speed, stuck_steps: the episode ends after `stuck_steps` steps under `stuck_speed`.
         start: "grid" (s = 0, centred) or "random" (anywhere along the track, small offsets).
+        start_speed: m/s the car has at reset (a rolling start; 0 = standing).
         render_mode: None or "rgb_array"; render_size: (width, height) of that colour view.
     """
 
@@ -95,6 +96,7 @@ class RaceEnv(gym.Env):
         stuck_speed: float = 1.0,
         stuck_steps: int = 50,
         start: str = "grid",
+        start_speed: float = 0.0,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 360),
     ) -> None:
@@ -114,6 +116,10 @@ class RaceEnv(gym.Env):
         self.offroad_penalty, self.offroad_grace = offroad_penalty, offroad_grace
         self.stuck_penalty = stuck_penalty
         self.stuck_speed, self.stuck_steps, self.start = stuck_speed, stuck_steps, start
+        if not 0.0 <= start_speed <= 60.0:
+            raise ValueError(f"RaceEnv argument start_speed={start_speed!r}: must be in "
+                             "[0, 60] m/s")
+        self.start_speed = float(start_speed)
         self.physics_dt, self.action_repeat = physics_dt, action_repeat
         self._reward_fn: RewardFn = (
             reward if callable(reward) else torcs_reward if reward == "torcs" else self._progress)
@@ -189,9 +195,10 @@ class RaceEnv(gym.Env):
             s = float(self.np_random.uniform(0, tr.length))
             lateral = float(self.np_random.uniform(-0.3, 0.3)) * tr.half_width
             self.sim.reset(s=s, lateral=lateral,
-                           heading_offset=float(self.np_random.uniform(-0.1, 0.1)))
+                           heading_offset=float(self.np_random.uniform(-0.1, 0.1)),
+                           speed=self.start_speed)
         else:
-            self.sim.reset()
+            self.sim.reset(speed=self.start_speed)
         self._steps = 0
         self._offroad_steps = 0
         self._slow_steps = 0

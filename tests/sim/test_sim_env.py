@@ -185,3 +185,13 @@ def test_steer_minus_one_turns_left_and_plus_one_right():
             _, _, _, _, info = env.step(np.array([steer, 0.5, 0.0]))
         # angle > 0 points left of the track axis; track_pos > 0 is left of the centre line
         assert np.sign(info["angle"]) == sign and np.sign(info["track_pos"]) == sign
+
+
+def test_a_rolling_start_sets_the_speed_at_reset():
+    env = RaceEnv(track_seed="oval", start_speed=12.0)
+    _, info = env.reset(seed=0)
+    assert info["speed"] == 12.0
+    _, _, _, _, info = env.step(np.zeros(3))
+    assert 10.0 < info["speed"] < 12.0  # coasting from 12 m/s
+    with pytest.raises(ValueError, match="start_speed"):
+        RaceEnv(start_speed=-1.0)
