@@ -22,13 +22,8 @@ from pathlib import Path
 from pixeldrive.config import load_config, parse_seed_list
 from pixeldrive.data import record, sim_controller, writer_for_env
 from pixeldrive.envs import RaceEnv
+from pixeldrive.report import eval_curve
 from pixeldrive.train import Trainer
-
-
-def curve(run_dir: Path) -> list[dict]:
-    rows = [json.loads(line) for line in (run_dir / "evals.jsonl").read_text().splitlines()]
-    return [{k: r[k] for k in ("steps", "mean_progress", "lap_completion_rate",
-                               "speed_vs_expert", "mean_return")} for r in rows]
 
 
 def main() -> None:
@@ -70,7 +65,7 @@ def main() -> None:
         if run_dir.exists():
             shutil.rmtree(run_dir)
         Trainer(load_config(args.config, {**common, **extra}), run_dir).train()
-        runs[name] = {"wall_s": time.perf_counter() - t, "curve": curve(run_dir)}
+        runs[name] = {"wall_s": time.perf_counter() - t, "curve": eval_curve(run_dir)}
         if name == "demonstrations":
             runs[name]["demonstrations"] = json.loads(
                 (run_dir / "demonstrations.json").read_text())

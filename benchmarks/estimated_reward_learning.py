@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 from pixeldrive.config import load_config
+from pixeldrive.report import eval_curve
 from pixeldrive.train import Trainer
 
 
@@ -31,10 +32,7 @@ def run(preset: str, reward: str, args: argparse.Namespace, root: Path) -> dict:
     })
     t = time.perf_counter()
     result = Trainer(cfg, root / f"{preset}-{reward}").train()
-    evals = [json.loads(line) for line in (root / f"{preset}-{reward}" / "evals.jsonl")
-             .read_text().splitlines()]
-    curve = [{k: e[k] for k in ("steps", "mean_progress", "lap_completion_rate",
-                                "speed_vs_expert", "mean_return")} for e in evals]
+    curve = eval_curve(root / f"{preset}-{reward}")
     return {"reward": reward, "wall_s": time.perf_counter() - t, "steps": result["steps"],
             "episodes": result["episodes"], "curve": curve, "final": curve[-1] if curve else None}
 

@@ -23,6 +23,16 @@ def read_jsonl(path: Path) -> list[dict[str, Any]]:
     return rows
 
 
+CURVE_FIELDS = ("steps", "mean_progress", "lap_completion_rate", "speed_vs_expert",
+                "mean_return")
+
+
+def eval_curve(run_dir: str | Path) -> list[dict[str, Any]]:
+    """The held-out evaluations of a run, one row of `CURVE_FIELDS` per evaluation."""
+    return [{k: e.get(k) for k in CURVE_FIELDS}
+            for e in read_jsonl(Path(run_dir) / "evals.jsonl")]
+
+
 def summarize(run_dir: Path) -> dict[str, Any]:
     episodes = read_jsonl(run_dir / "episodes.jsonl")
     evals = read_jsonl(run_dir / "evals.jsonl")
