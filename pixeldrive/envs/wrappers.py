@@ -1,4 +1,5 @@
-"""Action wrappers: `Discretize1053` (and any other grid of steer × accel × brake levels)."""
+"""Action wrappers: `Discretize1053` (and any other grid of steer × accel × brake levels), and
+`ControlDisturbance` (noise injected into executed controls while recording demonstrations)."""
 
 from __future__ import annotations
 
@@ -53,3 +54,51 @@ class Discretize1053(DiscretizeControls):
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env, 13, 9, 9)
+
+
+class ControlDisturbance(gym.ActionWrapper):
+    """Adds slowly drifting noise to the executed controls (the commanded ones stay as given).
+
+    Recording an expert through this wrapper stores the expert's commands while the car goes
+    where the disturbed controls take it, so the dataset shows how the expert recovers from
+    states it would never reach on its own: behaviour cloning from such data does not drift
+    off the road at its first mistake (noise injection, as in DART). The noise is an
+    Ornstein-Uhlenbeck process per control, reset every episode; `sigma` is its stationary
+    standard deviation per control (steer, accel, brake), `theta` its mean-reversion rate per
+    step. `info` gains `executed_steer`, `executed_accel` and `executed_brake`: what reached
+    the car.
+    """
+
+    def __init__(self, env: gym.Env, sigma=(0.3, 0.0, 0.0), theta: float = 0.15,
+                 seed: int | None = None) -> None:
+        super().__init__(env)
+        self.sigma = np.asarray(sigma, np.float64).reshape(3)
+        if (self.sigma < 0).any() or not np.isfinite(self.sigma).all():
+            raise ValueError(f"disturbance sigma must be three finite values ≥ 0, got {sigma!r}")
+        if not 0.0 < theta <= 1.0:
+            raise ValueError(f"disturbance theta must be in (0, 1], got {theta}")
+        self.theta = float(theta)
+        self._rng = np.random.default_rng(seed)
+        self._x = np.zeros(3)
+        self._executed = np.zeros(3, np.float32)
+
+    def reset(self, **kwargs):
+        self._x = np.zeros(3)
+        return self.env.reset(**kwargs)
+
+    def action(self, action) -> np.ndarray:
+        # x ← (1−θ)x + σ√(1−(1−θ)²)·ε keeps the stationary deviation at σ
+        keep = 1.0 - self.theta
+        self._x = keep * self._x + self.sigma * np.sqrt(1.0 - keep * keep) * \
+            self._rng.standard_normal(3)
+        a = np.asarray(action, np.float64).reshape(3) + self._x
+        lo, hi = self.action_space.low, self.action_space.high
+        self._executed = np.clip(a, lo, hi).astype(np.float32)
+        return self._executed
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(self.action(action))
+        e = self._executed
+        info = {**info, "executed_steer": float(e[0]), "executed_accel": float(e[1]),
+                "executed_brake": float(e[2])}
+        return obs, reward, terminated, truncated, info
