@@ -6,6 +6,7 @@ composite networks can be sized from it.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import torch
@@ -44,6 +45,20 @@ def bf16_supported(device: str | torch.device = "cpu") -> bool:
         except (AttributeError, RuntimeError):
             return False
     return False
+
+
+def relu_init(module: nn.Module) -> None:
+    """Orthogonal weights with the ReLU gain √2 and zero biases for every conv and linear layer.
+
+    PyTorch's default init shrinks the signal by about √3 per layer; through the four layers
+    of the Mnih encoder the 512 features of two different frames then differ by well under a
+    percent of their size, and learning from pixels stalls at predicting the mean (as the
+    Atari DQN implementations found, which use this init).
+    """
+    for m in module.modules():
+        if isinstance(m, (nn.Conv2d, nn.Linear)):
+            nn.init.orthogonal_(m.weight, gain=math.sqrt(2.0))
+            nn.init.zeros_(m.bias)
 
 
 class MnihEncoder(nn.Module):
@@ -100,6 +115,7 @@ class MnihEncoder(nn.Module):
         self.conv_output_shape: tuple[int, int, int] = (channels, side, side)
         self.flatten_size: int = channels * side * side
         self.fc = nn.Sequential(nn.Flatten(), nn.Linear(self.flatten_size, features), nn.ReLU())
+        relu_init(self)
 
         self.in_channels = in_channels
         self.input_size = input_size

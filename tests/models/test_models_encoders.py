@@ -147,3 +147,22 @@ def test_state_encoder_wrong_shape_raises(shape: tuple[int, ...]) -> None:
 def test_state_encoder_rejects_bad_arguments(args: tuple) -> None:
     with pytest.raises(ValueError):
         StateEncoder(*args)
+
+
+def test_mnih_init_keeps_the_signal_and_tells_frames_apart() -> None:
+    # orthogonal rows of norm √2, zero biases, in every layer
+    enc = MnihEncoder()
+    for m in enc.modules():
+        if isinstance(m, (nn.Conv2d, nn.Linear)):
+            w = m.weight.detach().reshape(m.weight.shape[0], -1)
+            gram = w @ w.T if w.shape[0] <= w.shape[1] else w.T @ w
+            assert torch.allclose(gram, 2.0 * torch.eye(gram.shape[0]), atol=1e-3)
+            assert torch.count_nonzero(m.bias) == 0
+    # so features of ordinary frames are of unit order and differ from frame to frame: with
+    # PyTorch's default init they come out near 0.01 and nearly equal for every input
+    torch.manual_seed(0)
+    base = torch.rand(1, 4, 1, 128) * 120 + 40  # a vertical gradient like a road scene
+    frames = (base + torch.randn(16, 4, 128, 128) * 30).clamp(0, 255).to(torch.uint8)
+    f = enc(frames)
+    assert 0.05 < f.mean().item() < 5.0
+    assert f.std(0).mean().item() > 0.02
