@@ -16,7 +16,7 @@ a budget comparison can include them.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -122,12 +122,18 @@ def demo_memory(demos: Demonstrations, obs_shape: Sequence[int], discrete: bool,
 
 
 def pretrain(agent: Agent, memory: ReplayMemory, updates: int, batch_size: int,
-             margin: float) -> dict[str, float]:
-    """`updates` supervised + TD steps on the demonstrations; the mean of the last 100 losses."""
+             margin: float, on_update: Callable[[int, float], None] | None = None
+             ) -> dict[str, float]:
+    """`updates` supervised + TD steps on the demonstrations; the mean of the last 100 losses.
+
+    `on_update(done, loss)` reports progress after every update.
+    """
     losses: list[float] = []
-    for _ in range(updates):
+    for k in range(updates):
         m = agent.pretrain_update(memory.sample(batch_size), margin)
         losses.append(m["loss"])
+        if on_update:
+            on_update(k + 1, m["loss"])
     return {"pretrain_updates": updates,
             "pretrain_loss": float(np.mean(losses[-100:])) if losses else float("nan")}
 
@@ -140,12 +146,11 @@ def action_agreement(agent: Agent, demos: Demonstrations, table: np.ndarray | No
     share of steps where all three agree (`all`). A discrete agent's index is read through
     `table`.
     """
-    agent.train_mode(False)
-    try:
-        acts = np.stack([np.asarray(table[a] if agent.discrete else a, np.float32)
-                         for a in (agent.act(o, explore=False) for o in demos.obs)])
-    finally:
-        agent.train_mode(True)
+    picked = np.concatenate([agent.greedy_actions(np.stack(demos.obs[i:i + 512]))
+                             for i in range(0, len(demos), 512)]) if len(demos) else None
+    if picked is None:
+        return {"steer": 0.0, "accel": 0.0, "brake": 0.0, "mean": 0.0, "all": 0.0}
+    acts = (table[picked] if agent.discrete else picked).astype(np.float32)
     close = np.abs(acts - demos.controls) <= tolerance
     per = close.mean(axis=0)
     return {"steer": float(per[0]), "accel": float(per[1]), "brake": float(per[2]),

@@ -167,8 +167,16 @@ class Trainer:
         if d.pretrain_updates:
             memory = demo_memory(demos, shape, cfg.discrete, cfg.replay_memory.n_step,
                                  cfg.discount_factor, cfg.seed)
+            started = time.perf_counter()
+
+            def step(done: int, loss: float) -> None:
+                if self.progress and (done % 50 == 0 or done == d.pretrain_updates):
+                    self.progress({"kind": "pretrain", "updates": done,
+                                   "total": d.pretrain_updates, "loss": loss,
+                                   "seconds": time.perf_counter() - started})
             report.update(pretrain(self.agent, memory, d.pretrain_updates,
-                                   cfg.replay_memory.sample_size, d.margin))
+                                   cfg.replay_memory.sample_size, d.margin, on_update=step))
+            report["pretrain_seconds"] = time.perf_counter() - started
             report["agreement_after"] = action_agreement(self.agent, demos, table)
         if d.seed_replay:
             fill_memory(self.replay, demos)

@@ -152,6 +152,25 @@ class Agent(ABC):
         """The network that maps observations to actions (what `play` needs)."""
         return self.modules()["online"] if "online" in self.modules() else self.modules()["actor"]
 
+    @torch.no_grad()
+    def greedy_actions(self, obs: np.ndarray, chunk: int = 256) -> np.ndarray:
+        """Greedy actions for a batch of observations: (n,) indices or (n, 3) controls.
+
+        The same choices as `act(o, explore=False)` for each `o`, in batched forward passes.
+        """
+        net = self.policy_module()
+        was_training = net.training
+        net.eval()
+        out = []
+        try:
+            for i in range(0, len(obs), chunk):
+                x = torch.from_numpy(np.ascontiguousarray(obs[i:i + chunk])).to(self.device)
+                y = net(x).float()
+                out.append((y.argmax(1) if self.discrete else y).cpu().numpy())
+        finally:
+            net.train(was_training)
+        return np.concatenate(out) if out else np.zeros((0,) if self.discrete else (0, 3))
+
     def train_mode(self, training: bool) -> None:
         for name, m in self.modules().items():
             if not name.startswith("target"):

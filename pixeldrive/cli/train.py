@@ -101,6 +101,13 @@ def _progress_printer():
     state: dict = {"ep": None}
 
     def show(row: dict) -> None:
+        if row["kind"] == "pretrain":
+            # before the run's bar: a line per tenth of the pretraining
+            done, total = row["updates"], row["total"]
+            if done == total or done % max(50, total // 10 // 50 * 50) == 0:
+                console.print(f"pretraining on demonstrations: {done:,} / {total:,} updates, "
+                              f"loss {row['loss']:.4f}, {row['seconds']:.0f} s")
+            return
         if row["kind"] == "episode":
             state["ep"] = row
         ep = state["ep"]
