@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterator
 import numpy as np
 from rich.markup import escape
 
-from .common import console, track_arg
+from .common import console
 
 DATASET_HELP = ("a dataset folder: manifest.json plus episodes/episode_NNNNNN.h5, one HDF5 file "
                 "per episode (docs/datasets.md)")
@@ -31,21 +31,34 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--source", choices=("sim",), default="sim",
                    help="where the frames come from: the built-in sim (the screen comes "
                    "with Screen-v0)")
-    r.add_argument("--controller", choices=("expert", "random", "zero"), default="expert",
-                   help="who drives: expert = the scripted pure-pursuit driver (ground truth)")
+    r.add_argument("--controller", choices=("expert", "random", "zero", "agent"),
+                   default="expert",
+                   help="who drives: expert = the scripted pure-pursuit driver (ground truth), "
+                   "agent = a trained agent's greedy policy (needs --checkpoint)")
+    r.add_argument("--checkpoint", metavar="PATH|pretrained", default=None,
+                   help="with --controller agent: a run folder, a checkpoint, or 'pretrained'; "
+                   "the camera, frame size and stack come from its config")
     r.add_argument("--episodes", type=int, default=1, help="episodes to record")
     r.add_argument("--out", required=True, metavar="DIR", help="dataset folder (created, or "
                    "appended to)")
     r.add_argument("--force", action="store_true", help="replace an existing dataset in --out")
     r.add_argument("--track-seed", type=_tracks, default=0, metavar="SEED[,SEED...]",
-                   help="track seed or named track (circle, oval, classic); several, comma "
-                   "separated, are drawn from at every reset")
+                   help="track seed or named track (circle, oval, classic); several (0-49, "
+                   "1,5,9) are drawn from at every reset")
     r.add_argument("--difficulty", choices=("easy", "normal", "hard"), default="normal")
     r.add_argument("--camera", choices=("chase", "driver", "topdown"), default="chase")
     r.add_argument("--laps", type=int, default=1, help="laps per episode")
     r.add_argument("--max-steps", type=int, default=3000, help="env steps before truncation")
     r.add_argument("--seed", type=int, default=0, help="reset seed of the first episode; "
                    "episode k uses seed + k")
+    r.add_argument("--label", choices=("expert",), default=None,
+                   help="store the expert's controls instead of the driver's while the "
+                   "--controller drives: with an agent, the corrections DAgger learns from "
+                   "(append them to the expert dataset the agent was trained on)")
+    r.add_argument("--disturb", type=_sigmas, default=None, metavar="S[,A,B]",
+                   help="add drifting noise of this standard deviation to the executed steer "
+                   "(and accel, brake) while the dataset keeps the controller's commands: "
+                   "expert data that shows recoveries, for behaviour cloning (e.g. 0.3)")
     r.add_argument("--raw", action="store_true", help="also store the 480×360 colour view of "
                    "every frame (about 20× the space of the gray frames)")
     r.set_defaults(func=run_record)
@@ -107,10 +120,26 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _tracks(value: str) -> int | str | list[int | str]:
-    parts = [track_arg(v.strip()) for v in value.split(",") if v.strip()]
+    from ..config import parse_seed_list
+
+    try:
+        parts = parse_seed_list(value)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
     if not parts:
         raise argparse.ArgumentTypeError("give a track seed or name")
     return parts[0] if len(parts) == 1 else parts
+
+
+def _sigmas(value: str) -> tuple[float, float, float]:
+    try:
+        parts = [float(v) for v in value.split(",")]
+    except ValueError:
+        parts = []
+    if len(parts) not in (1, 3) or any(not (0.0 <= p < 10.0) for p in parts):
+        raise argparse.ArgumentTypeError(f"{value!r}: give one steer deviation (0.3) or three "
+                                         "for steer, accel, brake (0.3,0.1,0), each ≥ 0")
+    return (parts[0], 0.0, 0.0) if len(parts) == 1 else (parts[0], parts[1], parts[2])
 
 
 def _positions(value: str) -> list[int]:
@@ -163,6 +192,18 @@ def _ctrl_c_at_step_boundary() -> Iterator[Callable[[], None]]:
         signal.signal(signal.SIGINT, previous)
 
 
+def _labeller(args: argparse.Namespace, env, agent_cfg):
+    """The controller whose answers are stored (--label), as an action of `env`, or None."""
+    if args.label is None:
+        return None
+    from ..data import sim_controller
+
+    expert = sim_controller(args.label, env, args.seed)
+    if agent_cfg is not None and agent_cfg.discrete:
+        return lambda obs: env.index_of(expert(obs))  # the nearest discrete action
+    return expert
+
+
 def run_record(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
@@ -172,12 +213,38 @@ def run_record(args: argparse.Namespace) -> int:
 
     if args.episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
+    if (args.controller == "agent") != (args.checkpoint is not None):
+        raise ValueError("--controller agent needs --checkpoint PATH, and --checkpoint is used "
+                         "only with --controller agent")
+    view = {"camera": args.camera}
+    agent_cfg = agent = None
+    if args.checkpoint is not None:
+        from ..policy import load_agent
+
+        agent_cfg, agent, ckpt = load_agent(args.checkpoint)
+        if agent_cfg.env.source != "sim" or agent_cfg.env.obs_type != "pixels":
+            raise ValueError(f"{ckpt}: this agent was trained on {agent_cfg.env.source} "
+                             f"{agent_cfg.env.obs_type} observations; recording needs a pixel "
+                             "agent of the sim")
+        e = agent_cfg.env
+        view = {"camera": e.camera, "size": e.size, "stack": e.stack,
+                "action_repeat": e.action_repeat}
+        console.print(f"agent {agent_cfg.algorithm} from {ckpt} (camera {e.camera})")
     env = gym.make("pixeldrive/Race-v0", track_seed=args.track_seed, difficulty=args.difficulty,
-                   camera=args.camera, laps=args.laps, max_steps=args.max_steps,
-                   render_mode="rgb_array" if args.raw else None)
+                   laps=args.laps, max_steps=args.max_steps,
+                   render_mode="rgb_array" if args.raw else None, **view)
+    if agent_cfg is not None and agent_cfg.discrete:
+        from ..envs import DiscretizeControls
+
+        d = agent_cfg.env.discrete
+        env = DiscretizeControls(env, d.steer, d.accel, d.brake)
+    if args.disturb is not None:
+        from ..envs import ControlDisturbance
+
+        env = ControlDisturbance(env, args.disturb, seed=args.seed)
     writer = writer_for_env(
         args.out, env, source="sim", force=args.force, rewards="torcs",
-        preprocessing={"renderer": "pixeldrive sim camera, gray", "camera": args.camera,
+        preprocessing={"renderer": "pixeldrive sim camera, gray", "camera": view["camera"],
                        "raw": "480x360 RGB render" if args.raw else None})
     with writer, _ctrl_c_at_step_boundary() as check_ctrl_c:
         if writer.existing_episodes:
@@ -196,9 +263,14 @@ def run_record(args: argparse.Namespace) -> int:
                           f"→ {s.path.name}")
         try:
             with bar:
-                record(env, sim_controller(args.controller, env, args.seed), args.episodes,
-                       writer, seed=args.seed, raw=args.raw, on_step=step, on_episode=done,
-                       meta={"controller": args.controller})
+                controller = (sim_controller(args.controller, env, args.seed) if agent is None
+                              else (lambda obs: agent.act(obs, explore=False)))
+                record(env, controller, args.episodes, label=_labeller(args, env, agent_cfg),
+                       writer=writer, seed=args.seed, raw=args.raw, on_step=step, on_episode=done,
+                       meta={"controller": args.controller, "checkpoint": args.checkpoint,
+                             "label": args.label,
+                             "disturbance": None if args.disturb is None
+                             else list(args.disturb)})
         except KeyboardInterrupt:
             console.print(f"[yellow]stopped: {len(writer.written)} finished episode(s) kept in "
                           f"{args.out}; the one in progress was dropped[/yellow]")

@@ -101,7 +101,7 @@ class _Frames:
 
 def record(env: gym.Env, controller: Controller, episodes: int, writer: DatasetWriter, *,
            seed: int | None = None, raw: bool = False, options: Mapping[str, Any] | None = None,
-           meta: Mapping[str, Any] | None = None,
+           meta: Mapping[str, Any] | None = None, label: Controller | None = None,
            on_step: Callable[[int, int], None] | None = None,
            on_episode: Callable[[EpisodeSummary], None] | None = None) -> list[EpisodeSummary]:
     """Drives `episodes` episodes and writes each into `writer` as it ends.
@@ -112,6 +112,11 @@ def record(env: gym.Env, controller: Controller, episodes: int, writer: DatasetW
     the episode in progress and propagates; the episodes written before it stay.
     `on_step(episode, steps)` and `on_episode(summary)` report progress. Each episode's
     `meta` holds `meta` and the env's spec.
+
+    With `label`, the stored action of each step is ``label(obs)`` while the env is driven by
+    ``controller(obs)``: a trained agent drives and the expert's answer in the states the
+    agent reaches is kept, the corrections DAgger aggregates into the demonstrations. `label`
+    is called before the step, so a scripted driver reading the sim sees the same state.
     """
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
@@ -139,12 +144,13 @@ def record(env: gym.Env, controller: Controller, episodes: int, writer: DatasetW
             steps, finished = 0, False
             while not finished:
                 action = controller(obs)
+                stored = action if label is None else label(obs)
                 if table is not None:
-                    index = int(action)
+                    index = int(stored)
                     controls = table[index]
                 else:
                     index = None
-                    controls = np.clip(np.asarray(action, np.float32), box.low, box.high)
+                    controls = np.clip(np.asarray(stored, np.float32), box.low, box.high)
                 obs, reward, terminated, truncated, info = env.step(action)
                 writer.add_step(controls, reward, terminated, truncated, frames.next(obs), info,
                                 raw=env.render() if raw else None, action_index=index)

@@ -124,3 +124,25 @@ def test_sim_smoke_run_end_to_end(tmp_path: Path, capsys) -> None:
     assert 0.0 <= result["off_track_rate"] <= 1.0
     assert result["mean_speed"] >= 0.0 and result["mean_progress"] >= 0.0
     assert math.isfinite(result["speed_vs_expert"])
+
+    # the trained agent drives a recording; every stored control is its greedy choice
+    from pixeldrive.data import Dataset
+    from pixeldrive.policy import load_agent
+
+    out = tmp_path / "agent-drives"
+    assert main(["record", "--controller", "agent", "--checkpoint", str(run), "--out", str(out),
+                 "--track-seed", "oval", "--max-steps", "15"]) == 0
+    _, agent, _ = load_agent(str(run))
+    ep = next(Dataset(out).episodes())
+    assert ep.steps == 15 and ep.action_index is not None
+    for t in range(ep.steps):
+        assert ep.action_index[t] == agent.act(ep.observation(t), explore=False)
+    # DAgger corrections: the agent drives the same way, the expert's answers are stored
+    fixed = tmp_path / "corrections"
+    assert main(["record", "--controller", "agent", "--checkpoint", str(run), "--out", str(fixed),
+                 "--track-seed", "oval", "--max-steps", "15", "--label", "expert"]) == 0
+    lab = next(Dataset(fixed).episodes())
+    assert np.array_equal(lab.frames, ep.frames)
+    assert lab.meta["label"] == "expert"
+    assert not np.array_equal(lab.action_index, ep.action_index)
+    assert main(["record", "--controller", "agent", "--out", str(tmp_path / "x")]) == 2
