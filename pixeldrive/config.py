@@ -180,6 +180,10 @@ class DemonstrationConfig(_Strict):
     seed_replay: bool = True  # also put the demonstrations into the replay memory
     margin: float = Field(0.8, ge=0.0)  # the DQN family's large-margin imitation loss
     max_episodes: int | None = Field(None, ge=1)
+    # the RL loss on the demonstrated transitions during pretraining too (DQfD); false:
+    # imitation alone (behaviour cloning), about half the cost per update
+    pretrain_td: bool = True
+    batch_size: int | None = Field(None, ge=1)  # pretraining batch; default: the replay's
 
 
 class TD3Config(_Strict):
@@ -195,7 +199,8 @@ class TrainConfig(_Strict):
     critic: NetworkConfig | None = None  # required by ddpg/td3: the critic's network
     num_episodes: int = Field(100_000, ge=1)
     num_max_steps: int = Field(3000, ge=1)  # steps per episode before truncation
-    total_steps: int = Field(300_000, ge=1)  # env-step budget of the whole run
+    # env-step budget of the whole run; 0 with demonstrations: pretrain, evaluate, save
+    total_steps: int = Field(300_000, ge=0)
     discount_factor: float = Field(0.99, ge=0.0, le=1.0)
     training_interval: int = Field(4, ge=1)  # env steps per gradient update
     start_training_at: int = Field(5_000, ge=0)  # env steps before the first update

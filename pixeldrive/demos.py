@@ -122,15 +122,15 @@ def demo_memory(demos: Demonstrations, obs_shape: Sequence[int], discrete: bool,
 
 
 def pretrain(agent: Agent, memory: ReplayMemory, updates: int, batch_size: int,
-             margin: float, on_update: Callable[[int, float], None] | None = None
-             ) -> dict[str, float]:
+             margin: float, on_update: Callable[[int, float], None] | None = None,
+             td: bool = True) -> dict[str, float]:
     """`updates` supervised + TD steps on the demonstrations; the mean of the last 100 losses.
 
     `on_update(done, loss)` reports progress after every update.
     """
     losses: list[float] = []
     for k in range(updates):
-        m = agent.pretrain_update(memory.sample(batch_size), margin)
+        m = agent.pretrain_update(memory.sample(batch_size), margin, td=td)
         losses.append(m["loss"])
         if on_update:
             on_update(k + 1, m["loss"])

@@ -175,7 +175,8 @@ class Trainer:
                                    "total": d.pretrain_updates, "loss": loss,
                                    "seconds": time.perf_counter() - started})
             report.update(pretrain(self.agent, memory, d.pretrain_updates,
-                                   cfg.replay_memory.sample_size, d.margin, on_update=step))
+                                   d.batch_size or cfg.replay_memory.sample_size, d.margin,
+                                   on_update=step, td=d.pretrain_td))
             report["pretrain_seconds"] = time.perf_counter() - started
             report["agreement_after"] = action_agreement(self.agent, demos, table)
         if d.seed_replay:

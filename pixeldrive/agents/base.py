@@ -118,8 +118,9 @@ class Agent(ABC):
         """One gradient step on a replay batch; returns scalar metrics."""
 
     @abstractmethod
-    def pretrain_update(self, batch: Batch, margin: float) -> dict[str, float]:
-        """One step on demonstrations: the RL loss plus imitation of the demonstrated action."""
+    def pretrain_update(self, batch: Batch, margin: float, td: bool = True) -> dict[str, float]:
+        """One step on demonstrations: imitation of the demonstrated action, plus (with `td`)
+        the RL loss on the demonstrated transitions."""
 
     @abstractmethod
     def episode_start(self) -> None:

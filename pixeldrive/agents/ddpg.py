@@ -148,14 +148,15 @@ class DDPGAgent(Agent):
     def _actor_due(self) -> bool:
         return True
 
-    def pretrain_update(self, batch: Batch, margin: float) -> dict[str, float]:
+    def pretrain_update(self, batch: Batch, margin: float, td: bool = True) -> dict[str, float]:
         """A critic step on the demonstrated transitions, then behaviour cloning of the actor.
 
         The actor follows the demonstrations alone here: a policy gradient from a critic that
         has not learned yet would pull it elsewhere. Cloning trains the actor's encoder too
         (shared or not): the demonstrations are the supervision it lacks before any reward.
+        Without `td` the critic is left alone: behaviour cloning only, at half the cost.
         """
-        metrics = self.update(batch, policy_gradient=False)
+        metrics = self.update(batch, policy_gradient=False) if td else {}
         if self._bc_optimizer is None:
             self._bc_optimizer = make_optimizer(self.ac.actor.parameters(),
                                                 self.cfg.optimizers()["actor"])

@@ -90,23 +90,15 @@ class DQNAgent(Agent):
     def update(self, batch: Batch) -> dict[str, float]:
         return self._step(batch, margin=None)
 
-    def pretrain_update(self, batch: Batch, margin: float) -> dict[str, float]:
-        return self._step(batch, margin=margin)
+    def pretrain_update(self, batch: Batch, margin: float, td: bool = True) -> dict[str, float]:
+        return self._step(batch, margin=margin, td=td)
 
-    def _step(self, batch: Batch, margin: float | None) -> dict[str, float]:
+    def _step(self, batch: Batch, margin: float | None, td: bool = True) -> dict[str, float]:
         b = batch_tensors(batch, self.device)
         actions = b["actions"].long().view(-1, 1)
-        with torch.no_grad():
-            next_target = self.target(b["next_obs"])
-            if self.double:
-                best = self.online(b["next_obs"]).argmax(dim=1, keepdim=True)
-            else:
-                best = next_target.argmax(dim=1, keepdim=True)
-            next_q = next_target.gather(1, best).squeeze(1)
-            y = b["rewards"] + b["discounts"] * next_q
         q_all = self.online(b["obs"])
         q = q_all.gather(1, actions).squeeze(1)
-        loss = td_loss(q, y, self.cfg.loss)
+        loss = self._td_loss(b, q) if td else torch.zeros((), device=q.device)
         if margin is not None:
             # large-margin imitation: the demonstrated action must beat every other by `margin`
             bonus = torch.full_like(q_all, margin).scatter_(1, actions, 0.0)
@@ -120,6 +112,17 @@ class DQNAgent(Agent):
         elif self.updates % self.cfg.target_update_interval == 0:
             hard_update(self.target, self.online)
         return {"loss": loss.item(), "q": q.mean().item(), "grad_norm": grad}
+
+    def _td_loss(self, b: dict[str, torch.Tensor], q: torch.Tensor) -> torch.Tensor:
+        with torch.no_grad():
+            next_target = self.target(b["next_obs"])
+            if self.double:
+                best = self.online(b["next_obs"]).argmax(dim=1, keepdim=True)
+            else:
+                best = next_target.argmax(dim=1, keepdim=True)
+            next_q = next_target.gather(1, best).squeeze(1)
+            y = b["rewards"] + b["discounts"] * next_q
+        return td_loss(q, y, self.cfg.loss)
 
     def episode_start(self) -> None:
         """Nothing to restart: epsilon-greedy keeps no per-episode state."""

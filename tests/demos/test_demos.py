@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+import torch
 
 from pixeldrive.config import load_config
 from pixeldrive.data import record, sim_controller, writer_for_env
@@ -71,3 +72,43 @@ def test_a_run_with_demonstrations_seeds_the_replay_and_reports(expert_dataset, 
 def test_frames_of_another_size_are_refused(expert_dataset):
     with pytest.raises(ValueError, match="frames"):
         load_demonstrations(str(expert_dataset), (4, 128, 128), None)
+
+
+@pytest.mark.parametrize("preset", ["ddqn", "td3"])
+def test_imitation_only_pretraining_leaves_the_value_side_alone(expert_dataset, preset):
+    torch.manual_seed(0)
+    cfg = load_config(preset, SMALL)
+    env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps)
+    agent = build_agent(cfg, env, "cpu")
+    table = getattr(env, "table", None) if cfg.discrete else None
+    demos = load_demonstrations(str(expert_dataset), env.observation_space.shape, table)
+    memory = demo_memory(demos, env.observation_space.shape, cfg.discrete, 1, 0.99, 0)
+    obs = np.stack(demos.obs)
+
+    def imitation_error() -> float:  # what cloning minimises, on the demonstrations
+        picked = agent.greedy_actions(obs)
+        controls = table[picked] if cfg.discrete else picked
+        return float(np.mean((controls - demos.controls) ** 2))
+
+    critic = agent.modules()["critic"] if preset == "td3" else None
+    before = {k: v.clone() for k, v in critic.state_dict().items()} if critic else {}
+    error = imitation_error()
+    pretrain(agent, memory, updates=250, batch_size=32, margin=0.8, td=False)
+    assert imitation_error() < 0.8 * error
+    if critic is not None:
+        # the critic's own layers never see a gradient (a shared encoder learns from cloning)
+        heads = [k for k in before if "encoder" not in k]
+        assert heads and all(torch.equal(before[k], critic.state_dict()[k]) for k in heads)
+
+
+def test_a_pretraining_only_run_evaluates_and_saves(expert_dataset, tmp_path):
+    cfg = load_config("td3", {**SMALL, "demonstrations": {
+        "dataset": str(expert_dataset), "pretrain_updates": 30, "pretrain_td": False,
+        "batch_size": 16}, "total_steps": 0, "evaluation_samples": 1, "eval_interval": 0,
+        "num_max_steps": 30})
+    result = Trainer(cfg, tmp_path / "run").train()
+    assert result["steps"] == 0 and result["updates"] == 0
+    assert result["last_eval"]["episodes"] == 1
+    assert (tmp_path / "run" / "checkpoints").is_dir()
+    report = json.loads((tmp_path / "run" / "demonstrations.json").read_text())
+    assert report["pretrain_updates"] == 30 and report["pretrain_seconds"] > 0
