@@ -64,6 +64,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="e.g. 1000-1019 (default: the config's eval_track_seeds)")
     e.add_argument("--device", default="cpu")
     e.add_argument("--json", action="store_true", help="print one JSON object")
+    e.add_argument("--out", metavar="FILE", help="also write the JSON object (per-episode rows "
+                   "included) to FILE, atomically")
     e.set_defaults(func=run_eval)
 
     pl = sub.add_parser(
@@ -84,6 +86,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
     add_screen_arguments(pl)
     pl.set_defaults(func=run_play)
+
+    x = sub.add_parser(
+        "export", help="write a checkpoint's policy network alone, for play and eval",
+        description="Copy the policy network of a checkpoint (the actor, or the Q network) "
+        "into a checkpoint of its own under OUT, without critic, target networks or optimizer "
+        "state: a third of the size, enough for `eval` and `play`, not for `--resume`. "
+        "With --eval, the JSON of `pixeldrive eval --out` is copied beside it as eval.json.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    x.add_argument("checkpoint", help="checkpoint folder or run folder")
+    x.add_argument("--out", required=True, help="folder to write into (e.g. models/pretrained)")
+    x.add_argument("--eval", metavar="FILE", help="an eval JSON to ship beside it")
+    x.set_defaults(func=run_export)
 
     r = sub.add_parser("report", help="redraw a run's report (report.json, report.png)",
                        description="Redraw report.json and report.png of a run folder.")
@@ -173,6 +187,10 @@ def run_eval(args: argparse.Namespace) -> int:
     result = evaluate(env, greedy(agent), episodes, seeds if cfg.env.source == "sim" else None,
                       difficulty=cfg.env.difficulty, action_repeat=cfg.env.action_repeat)
     result["checkpoint"] = str(ckpt)
+    if args.out:
+        from ..checkpoint import atomic_write_text
+
+        atomic_write_text(Path(args.out), json.dumps(result, indent=1, allow_nan=False))
     if args.json:
         print(json.dumps(result, allow_nan=False))
     else:
@@ -182,6 +200,20 @@ def run_eval(args: argparse.Namespace) -> int:
             shown = f"{value:.3f}" if isinstance(value, float) else "n/a" if value is None \
                 else str(value)
             console.print(f"{k:>20}: {shown}")
+    return 0
+
+
+def run_export(args: argparse.Namespace) -> int:
+    import shutil
+
+    from ..policy import export_policy
+
+    ckpt = export_policy(args.checkpoint, args.out)
+    if args.eval:
+        shutil.copyfile(args.eval, Path(args.out) / "eval.json")
+    size = sum(f.stat().st_size for f in ckpt.iterdir())
+    console.print(f"policy written to {ckpt} ({size / 2**20:.1f} MiB); try: pixeldrive eval "
+                  f"--checkpoint {args.out}")
     return 0
 
 

@@ -146,3 +146,18 @@ def test_sim_smoke_run_end_to_end(tmp_path: Path, capsys) -> None:
     assert lab.meta["label"] == "expert"
     assert not np.array_equal(lab.action_index, ep.action_index)
     assert main(["record", "--controller", "agent", "--out", str(tmp_path / "x")]) == 2
+
+    # the policy alone: smaller, and it acts exactly like the whole checkpoint
+    shipped = tmp_path / "shipped"
+    eval_json = tmp_path / "eval.json"
+    assert main(["eval", "--checkpoint", str(run), "--episodes", "1", "--out",
+                 str(eval_json)]) == 0
+    assert json.loads(eval_json.read_text())["episodes"] == 1
+    assert main(["export", str(run), "--out", str(shipped), "--eval", str(eval_json)]) == 0
+    assert (shipped / "eval.json").exists()
+    _, small, small_ckpt = load_agent(str(shipped))
+    full_ckpt = load_agent(str(run))[2]
+    assert (small_ckpt / "weights.safetensors").stat().st_size < \
+        0.6 * (full_ckpt / "weights.safetensors").stat().st_size
+    obs = np.stack([ep.observation(t) for t in range(ep.steps)])
+    assert np.array_equal(small.greedy_actions(obs), agent.greedy_actions(obs))
