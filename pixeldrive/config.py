@@ -136,6 +136,8 @@ class ReplayConfig(_Strict):
     memory_size: int = Field(100_000, ge=1)
     sample_size: int = Field(32, ge=1, le=4096)
     n_step: int = Field(1, ge=1, le=20)
+    # pixels of random shift applied to every sampled image stack (DrQ); 0 = off
+    random_shift: int = Field(0, ge=0, le=16)
 
 
 class StrategyConfig(_Strict):

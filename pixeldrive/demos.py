@@ -112,11 +112,12 @@ def fill_memory(memory: ReplayMemory, demos: Demonstrations) -> int:
 
 
 def demo_memory(demos: Demonstrations, obs_shape: Sequence[int], discrete: bool,
-                n_step: int, gamma: float, seed: int) -> ReplayMemory:
+                n_step: int, gamma: float, seed: int, random_shift: int = 0) -> ReplayMemory:
     memory = ReplayMemory(len(demos) + 1, tuple(obs_shape),
                           action_shape=() if discrete else (3,),
                           action_dtype=np.int64 if discrete else np.float32, seed=seed,
-                          n_step=n_step, gamma=gamma)
+                          n_step=n_step, gamma=gamma,
+                          random_shift=random_shift if len(obs_shape) == 3 else 0)
     fill_memory(memory, demos)
     return memory
 

@@ -128,7 +128,8 @@ class Trainer:
             rm.memory_size, self.env.observation_space.shape,
             action_shape=() if cfg.discrete else space.shape,
             action_dtype=np.int64 if cfg.discrete else np.float32, mode=rm.mode,
-            seed=cfg.seed, n_step=rm.n_step, gamma=cfg.discount_factor)
+            seed=cfg.seed, n_step=rm.n_step, gamma=cfg.discount_factor,
+            random_shift=rm.random_shift if len(self.env.observation_space.shape) == 3 else 0)
         self.counters = Counters()
         self.last_eval: dict[str, Any] | None = None
         self.start_training_at = cfg.start_training_at
@@ -166,7 +167,7 @@ class Trainer:
                                   "agreement_before": action_agreement(self.agent, demos, table)}
         if d.pretrain_updates:
             memory = demo_memory(demos, shape, cfg.discrete, cfg.replay_memory.n_step,
-                                 cfg.discount_factor, cfg.seed)
+                                 cfg.discount_factor, cfg.seed, cfg.replay_memory.random_shift)
             started = time.perf_counter()
 
             def step(done: int, loss: float) -> None:

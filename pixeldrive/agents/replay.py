@@ -93,6 +93,7 @@ class ReplayMemory:
         n_step: int = 1,
         gamma: float = 0.99,
         frame_capacity: int | None = None,
+        random_shift: int = 0,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
@@ -112,6 +113,12 @@ class ReplayMemory:
         self.images = len(self.obs_shape) == 3
         self.capacity = 1 if mode == "online" else int(capacity)
         self._rng = np.random.default_rng(seed)
+        if random_shift < 0 or (random_shift and len(self.obs_shape) != 3):
+            raise ValueError(f"random_shift must be ≥ 0 pixels and needs image observations, "
+                             f"got {random_shift} for observations of shape {self.obs_shape}")
+        self.random_shift = int(random_shift)
+        # its own stream: shifting leaves the sampled indices as they would be without it
+        self._shift_rng = np.random.default_rng(None if seed is None else seed + 7919)
 
         if self.images:
             if stack is not None and stack != self.obs_shape[0]:
@@ -296,6 +303,8 @@ class ReplayMemory:
             # markedly faster than two. The halves are disjoint, so neither aliases the other.
             ids = np.concatenate([obs_ids, next_ids], axis=1) % self.frame_capacity
             frames = self._frames[ids]
+            if self.random_shift:
+                frames = self._shifted(frames)
             obs, next_obs = frames[:, : self.stack], frames[:, self.stack :]
         else:
             obs = self._obs[slots]
@@ -309,6 +318,20 @@ class ReplayMemory:
             discounts=discounts,
             indices=indices,
         )
+
+    def _shifted(self, frames: np.ndarray) -> np.ndarray:
+        """Every stack moved by its own random whole-pixel offset of up to `random_shift` in x
+        and y, the edge pixels repeated into the gap (DrQ's augmentation): obs and next_obs
+        of a transition get independent offsets, the frames within a stack the same one."""
+        b, s2, h, w = frames.shape
+        p = self.random_shift
+        x = frames.reshape(2 * b, s2 // 2, h, w)
+        padded = np.pad(x, ((0, 0), (0, 0), (p, p), (p, p)), mode="edge")
+        windows = np.lib.stride_tricks.sliding_window_view(padded, (h, w), axis=(2, 3))
+        dy, dx = self._shift_rng.integers(0, 2 * p + 1, size=(2, 2 * b))
+        # windows[i, :, dy, dx] is stack i shifted by (dy - p, dx - p)
+        out = windows[np.arange(2 * b), :, dy, dx]
+        return np.ascontiguousarray(out).reshape(b, s2, h, w)
 
     def _stack_ids(self, newest: np.ndarray, first: np.ndarray) -> np.ndarray:
         """Global frame indices of the stacks ending at ``newest``, shape (B, stack)."""

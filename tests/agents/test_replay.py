@@ -477,3 +477,47 @@ def test_batch_to_torch_keeps_dtypes():
     assert tensors["rewards"].dtype == torch.float32
     assert tensors["terminated"].dtype == torch.float32
     assert tensors["indices"].dtype == torch.int64
+
+
+def _filled(shift: int, seed: int = 0) -> ReplayMemory:
+    rng = np.random.default_rng(5)
+    m = ReplayMemory(200, (3, 24, 24), (3,), np.float32, seed=seed, random_shift=shift)
+    o = rng.integers(0, 255, (3, 24, 24), dtype=np.uint8)
+    for t in range(150):
+        n = np.roll(o, -1, 0).copy()
+        n[-1] = rng.integers(0, 255, (24, 24), dtype=np.uint8)
+        m.add(o, np.zeros(3, np.float32), 0.0, n, False, t % 40 == 39)
+        o = n
+    return m
+
+
+def _offset(shifted: np.ndarray, plain: np.ndarray, p: int) -> tuple[int, int] | None:
+    """The (dy, dx) that turns `plain` into `shifted` with edge padding, if any."""
+    padded = np.pad(plain, ((0, 0), (p, p), (p, p)), mode="edge")
+    h, w = plain.shape[1:]
+    hits = [(dy - p, dx - p) for dy in range(2 * p + 1) for dx in range(2 * p + 1)
+            if np.array_equal(padded[:, dy:dy + h, dx:dx + w], shifted)]
+    return hits[0] if len(hits) == 1 else None
+
+
+def test_random_shift_translates_whole_stacks_and_keeps_the_sampled_indices():
+    p = 3
+    plain, shifted = _filled(0), _filled(p)
+    offsets = []
+    for _ in range(5):
+        a, b = plain.sample(16), shifted.sample(16)
+        assert np.array_equal(a.indices, b.indices) and np.array_equal(a.rewards, b.rewards)
+        for i in range(16):
+            o, n = _offset(b.obs[i], a.obs[i], p), _offset(b.next_obs[i], a.next_obs[i], p)
+            assert o is not None and n is not None  # one offset for all frames of a stack
+            offsets += [o, n]
+    assert all(max(abs(dy), abs(dx)) <= p for dy, dx in offsets)
+    assert len(set(offsets)) > 20  # offsets vary from stack to stack, obs and next_obs alike
+    assert any(o != n for o, n in zip(offsets[::2], offsets[1::2], strict=True))
+
+
+def test_random_shift_needs_images():
+    with pytest.raises(ValueError, match="random_shift"):
+        ReplayMemory(10, (5,), (3,), np.float32, random_shift=2)
+    with pytest.raises(ValueError, match="random_shift"):
+        ReplayMemory(10, (3, 24, 24), (3,), np.float32, random_shift=-1)
