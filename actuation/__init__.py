@@ -35,8 +35,12 @@ BACKENDS: dict[str, Callable[..., Actuator]] = {
 }
 
 
-def make_actuator(name: str, **kwargs: Any) -> Actuator:
-    """Create the backend called ``name`` (one of ``BACKENDS``) with ``kwargs``."""
+def make_actuator(name: str, /, **kwargs: Any) -> Actuator:
+    """Create the backend called ``name`` (one of ``BACKENDS``) with ``kwargs``.
+
+    ``name`` is positional-only, so a backend's own ``name=`` (the uinput device name) passes
+    through: ``make_actuator("uinput", name="my pad")``.
+    """
     key = name.strip().lower() if isinstance(name, str) else name
     try:
         factory = BACKENDS[key]

@@ -98,6 +98,12 @@ def test_uinput_creates_an_xbox_style_gamepad(fake_evdev, devnode) -> None:
         assert not pad.closed
 
 
+def test_make_actuator_passes_the_uinput_device_name_through(fake_evdev, devnode) -> None:
+    with make_actuator("uinput", name="my pad", evdev=fake_evdev, devnode=devnode):
+        (dev,) = FakeUInput.instances
+        assert dev.kwargs["name"] == "my pad"
+
+
 @pytest.mark.parametrize(
     ("controls", "x", "rz", "z"),
     [
