@@ -48,19 +48,21 @@ def load_agent(name_or_path: str, device: str = "cpu") -> tuple[TrainConfig, Age
     return cfg, agent, ckpt
 
 
-def export_policy(name_or_path: str, out: str | Path) -> Path:
+def export_policy(name_or_path: str, out: str | Path, name: str | None = None) -> Path:
     """Write the policy network of a checkpoint alone (no critic, targets or optimizer state)
-    as a checkpoint under `out` that `load_agent` reads, for evaluation and play only.
+    as a checkpoint under `out` that `load_agent` reads, for evaluation and play only; it is
+    named `name` (default: the source checkpoint's name) and becomes `out`'s latest.
 
     A TD3 checkpoint of the default size holds 35 MB of weights; its actor alone, 14 MB.
     """
     cfg, agent, ckpt = load_agent(name_or_path)
     meta = read_meta(ckpt)
-    name = "online" if "online" in agent.modules() else "actor"
+    module = "online" if "online" in agent.modules() else "actor"
     keep = {k: v for k, v in meta.items()
             if k not in ("aliases", "optimizers", "format_version", "saved_at")}
-    keep.update(policy_only=name, exported_from=str(ckpt))
-    return save_checkpoint(Path(out), ckpt.name, {name: agent.modules()[name]}, {}, keep)
+    keep.update(policy_only=module, exported_from=str(ckpt))
+    return save_checkpoint(Path(out), name or ckpt.name, {module: agent.modules()[module]}, {},
+                           keep)
 
 
 def greedy(agent: Agent) -> Any:

@@ -97,6 +97,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     x.add_argument("checkpoint", help="checkpoint folder or run folder")
     x.add_argument("--out", required=True, help="folder to write into (e.g. models/pretrained)")
     x.add_argument("--eval", metavar="FILE", help="an eval JSON to ship beside it")
+    x.add_argument("--name", help="the exported checkpoint's folder name (default: the "
+                   "source checkpoint's, e.g. step-000300000)")
     x.set_defaults(func=run_export)
 
     r = sub.add_parser("report", help="redraw a run's report (report.json, report.png)",
@@ -204,13 +206,16 @@ def run_eval(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
-    import shutil
-
+    from ..checkpoint import atomic_write_text, read_meta
+    from ..config import dump_config, validate_config
     from ..policy import export_policy
 
-    ckpt = export_policy(args.checkpoint, args.out)
+    ckpt = export_policy(args.checkpoint, args.out, args.name)
+    out = Path(args.out)
+    cfg = validate_config(read_meta(ckpt)["config"], str(ckpt / "meta.json"))
+    atomic_write_text(out / "config.yaml", dump_config(cfg))
     if args.eval:
-        shutil.copyfile(args.eval, Path(args.out) / "eval.json")
+        atomic_write_text(out / "eval.json", Path(args.eval).read_text())
     size = sum(f.stat().st_size for f in ckpt.iterdir())
     console.print(f"policy written to {ckpt} ({size / 2**20:.1f} MiB); try: pixeldrive eval "
                   f"--checkpoint {args.out}")
