@@ -75,6 +75,10 @@ ENTRIES: dict[str, tuple[str, dict[str, Any], str]] = {  # name: (preset, overri
     "td3-combined": ("td3", {"replay_memory.mode": "combined"}, "TD3, combined replay"),
     "ddpg-gaussian": ("ddpg", GAUSSIAN, "DDPG with TD3's Gaussian noise"),
     "td3-ou": ("td3", OU, "TD3 with DDPG's OU noise"),
+    # learning from demonstrations (--demos): pretrained on them, the replay seeded with them;
+    # the demonstrated steps are reported beside the env steps
+    "td3-demos": ("td3", {"demonstrations": "DEMOS"}, "TD3, pixels, from --demos first"),
+    "d3qn-demos": ("d3qn", {"demonstrations": "DEMOS"}, "dueling double DQN, from --demos first"),
 }
 SB3_ENTRIES = {"sb3-dqn": ("DQN", "dqn", "stable-baselines3 DQN('CnnPolicy'), 1053 controls"),
                "sb3-td3": ("TD3", "td3", "stable-baselines3 TD3('CnnPolicy')")}
@@ -90,6 +94,12 @@ def parse_sets(items: list[str], entry: str) -> dict[str, Any]:
 
 
 def train_config(preset: str, args: argparse.Namespace, seed: int, extra: dict[str, Any]):
+    if extra.get("demonstrations") == "DEMOS":
+        if not args.demos:
+            raise SystemExit("the *-demos entries need --demos DATASET (pixeldrive record)")
+        extra = {**extra, "demonstrations": {"dataset": str(Path(args.demos).resolve()),
+                                             "pretrain_updates": args.demo_updates,
+                                             "batch_size": 64}}
     return load_config(preset, {
         "total_steps": args.steps, "seed": seed, "eval_interval": args.eval_interval,
         "evaluation_samples": args.eval_episodes, "env.track_seeds": args.train_tracks,
@@ -117,6 +127,9 @@ class ClockedTrainer(Trainer):
         super().__init__(cfg, run_dir, resume=resume)
         self.on_eval, self.base_s, self.t0, self.paused = on_eval, 0.0, time.perf_counter(), 0.0
         clock = read_json(self.run_dir / "clock.json")
+        if not resume:  # pretraining on demonstrations ran in __init__: it counts
+            done = read_json(self.run_dir / "demonstrations.json")
+            self.base_s = float(done.get("pretrain_seconds") or 0.0)
         if resume and clock.get("steps") == self.counters.steps:
             self.base_s = clock["train_wall_s"]
         elif resume:  # a hard kill between checkpoint and clock: the Trainer's own wall time
@@ -411,6 +424,10 @@ def parser() -> argparse.ArgumentParser:
                     help="the track generator's settings, for training and held-out tracks")
     ap.add_argument("--device", default="cpu", help="cpu or cuda, for every entry")
     ap.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: torch's)")
+    ap.add_argument("--demos", metavar="DATASET", help="demonstrations for the *-demos entries "
+                    "(e.g. pixeldrive record --disturb 0.2 --episodes 40 --track-seed 0-49)")
+    ap.add_argument("--demo-updates", type=int, default=2000,
+                    help="pretraining updates on --demos (cloning + TD) before the first step")
     ap.add_argument("--set", action="append", default=[], metavar="[ENTRY:]KEY=VALUE",
                     help="config override for our entries (and the env of the SB3 ones), "
                     "e.g. network.width=0.5 or td3:strategy.sigma=[0.1,0.1,0.05]; repeatable")
