@@ -20,7 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 DISCRETE_ALGORITHMS = ("dqn", "ddqn", "d3qn")
 CONTINUOUS_ALGORITHMS = ("ddpg", "td3")
-PRESETS = ("dqn", "ddqn", "d3qn", "ddpg", "td3", "ddpg-state")
+PRESETS = ("dqn", "ddqn", "d3qn", "ddpg", "td3", "ddpg-state", "td3-imitation")
 DEFAULT_PRESET = "d3qn"
 MIN_PIXEL_SIZE = 56  # the Mnih encoder's receptive field
 

@@ -41,7 +41,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--source", help="sim, or gym:ENV_ID (e.g. gym:CarRacing-v3); "
                    "default: the config's env.source (sim)")
     p.add_argument("--config", default=None,
-                   help="a preset (dqn, ddqn, d3qn, ddpg, td3, ddpg-state) or a YAML file; "
+                   help="a preset (dqn, ddqn, d3qn, ddpg, td3, ddpg-state, td3-imitation) or a "
+                   "YAML file; "
                    "default: d3qn")
     p.add_argument("--steps", type=int, help="env-step budget (total_steps)")
     p.add_argument("--seed", type=int, help="seed of the run")
