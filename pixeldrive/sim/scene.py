@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from collections import OrderedDict
 
 import numpy as np
@@ -21,6 +22,13 @@ class TrackScene:
         self.world_to_tex = self.texture.world_to_texture()
 
     @property
+    def nbytes(self) -> int:
+        """Memory held by the scene's arrays (the colour mipmaps once built)."""
+        arrays = [v for v in vars(self.texture).values() if isinstance(v, np.ndarray)]
+        arrays += self.gray_pyramid + (self._rgb_pyramid or [])
+        return sum(a.nbytes for a in arrays)
+
+    @property
     def rgb_pyramid(self) -> list[np.ndarray]:
         if self._rgb_pyramid is None:
             self._rgb_pyramid = build_pyramid(self.texture.rgb)
@@ -28,18 +36,23 @@ class TrackScene:
 
 
 _CACHE: OrderedDict[tuple, TrackScene] = OrderedDict()
-CACHE_SIZE = 6
+# Painting a track takes about half a second, as long as dozens of env steps, and training
+# draws a track from its whole set (50 by default) at every reset: the cache holds scenes up
+# to a memory budget (a scene takes about 40 MB; 2 GiB keeps 50 training tracks), not a count.
+CACHE_MB = float(os.environ.get("PIXELDRIVE_SCENE_CACHE_MB", "2048"))
 
 
 def get_scene(track: int | str, difficulty: str = "normal", ppm: float = 4.0) -> TrackScene:
-    """The scene for a track seed or name, from a small LRU cache."""
+    """The scene for a track seed or name, from an LRU cache of `CACHE_MB` megabytes (set
+    with the PIXELDRIVE_SCENE_CACHE_MB environment variable); the newest scene always stays."""
     key = (str(track), difficulty, ppm)
     scene = _CACHE.get(key)
     if scene is None:
         scene = TrackScene(get_track(track, difficulty), ppm)
         _CACHE[key] = scene
-        while len(_CACHE) > CACHE_SIZE:
-            _CACHE.popitem(last=False)
+        total = sum(s.nbytes for s in _CACHE.values())
+        while len(_CACHE) > 1 and total > CACHE_MB * 2**20:
+            total -= _CACHE.popitem(last=False)[1].nbytes
     else:
         _CACHE.move_to_end(key)
     return scene

@@ -77,3 +77,23 @@ def test_bad_camera_arguments():
         CameraSpec.preset("fisheye")
     with pytest.raises(ValueError, match="positive"):
         Camera(CameraSpec(), 0, 128, 1)
+
+
+def test_scene_cache_keeps_scenes_up_to_its_memory_budget(monkeypatch):
+    from pixeldrive.sim import scene as scenes
+
+    monkeypatch.setattr(scenes, "_CACHE", type(scenes._CACHE)())
+    first = scenes.get_scene("circle", "easy")
+    sizes = [scenes.TrackScene(scenes.get_track(t, "easy")).nbytes for t in ("oval", 3)]
+    # room for circle and either other one, not for all three
+    monkeypatch.setattr(scenes, "CACHE_MB", (first.nbytes + max(sizes)) / 2**20)
+    assert scenes.get_scene("circle", "easy") is first  # a hit paints nothing
+    second = scenes.get_scene("oval", "easy")
+    assert scenes.get_scene("circle", "easy") is first  # now the most recent
+    scenes.get_scene(3, "easy")  # over budget: the least recently used (oval) goes
+    keys = [k[0] for k in scenes._CACHE]
+    assert keys == ["circle", "3"] and scenes.get_scene("oval", "easy") is not second
+    assert sum(s.nbytes for s in scenes._CACHE.values()) <= scenes.CACHE_MB * 2**20
+    monkeypatch.setattr(scenes, "CACHE_MB", 0.0)
+    only = scenes.get_scene(4, "easy")  # the newest scene always stays
+    assert list(scenes._CACHE.values()) == [only]
