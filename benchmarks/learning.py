@@ -99,7 +99,7 @@ def train_config(preset: str, args: argparse.Namespace, seed: int, extra: dict[s
             raise SystemExit("the *-demos entries need --demos DATASET (pixeldrive record)")
         extra = {**extra, "demonstrations": {"dataset": str(Path(args.demos).resolve()),
                                              "pretrain_updates": args.demo_updates,
-                                             "batch_size": 64}}
+                                             "batch_size": 64, "bc_weight": args.demo_bc}}
     return load_config(preset, {
         "total_steps": args.steps, "seed": seed, "eval_interval": args.eval_interval,
         "evaluation_samples": args.eval_episodes, "env.track_seeds": args.train_tracks,
@@ -428,6 +428,8 @@ def parser() -> argparse.ArgumentParser:
                     "(e.g. pixeldrive record --disturb 0.2 --episodes 40 --track-seed 0-49)")
     ap.add_argument("--demo-updates", type=int, default=2000,
                     help="pretraining updates on --demos (cloning + TD) before the first step")
+    ap.add_argument("--demo-bc", type=float, default=0.0, metavar="W",
+                    help="td3-demos: keep cloning during RL with this weight (TD3+BC)")
     ap.add_argument("--set", action="append", default=[], metavar="[ENTRY:]KEY=VALUE",
                     help="config override for our entries (and the env of the SB3 ones), "
                     "e.g. network.width=0.5 or td3:strategy.sigma=[0.1,0.1,0.05]; repeatable")

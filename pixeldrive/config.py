@@ -186,6 +186,9 @@ class DemonstrationConfig(_Strict):
     # imitation alone (behaviour cloning), about half the cost per update
     pretrain_td: bool = True
     batch_size: int | None = Field(None, ge=1)  # pretraining batch; default: the replay's
+    # DDPG/TD3: keep cloning during RL (TD3+BC): the actor loss becomes
+    # −Q/mean|Q| + bc_weight·MSE(actor, demonstrated controls) on a demonstration batch
+    bc_weight: float = Field(0.0, ge=0.0)
 
 
 class TD3Config(_Strict):
@@ -235,6 +238,9 @@ class TrainConfig(_Strict):
         def fail(field: str, why: str) -> None:
             raise ValueError(f"{field}: {why}")
 
+        if self.discrete and self.demonstrations and self.demonstrations.bc_weight:
+            fail("demonstrations.bc_weight", f"cloning during RL is for ddpg/td3; {self.algorithm} "
+                 "imitates through its margin loss in pretraining")
         if self.discrete:
             if self.critic is not None:
                 fail("critic", f"{self.algorithm} has no critic network; remove the section")

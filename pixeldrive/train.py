@@ -137,6 +137,8 @@ class Trainer:
         self.ckpt_dir = self.run_dir / "checkpoints"
         if resume:
             self._restore()
+            if cfg.demonstrations is not None and cfg.demonstrations.bc_weight:
+                self._demo_batches()  # the cloning source is not in the checkpoint
         else:
             if (self.run_dir / "config.yaml").exists():
                 raise FileExistsError(f"{self.run_dir} already holds a run; use --resume to "
@@ -147,10 +149,25 @@ class Trainer:
                 self._learn_from_demonstrations()
         self.eval_seeds = parse_seed_list(cfg.env.eval_track_seeds)
 
+    def _demo_batches(self, demos=None):
+        """The demonstrations as a replay memory; with bc_weight, the agent's cloning source."""
+        from .demos import demo_memory, load_demonstrations
+
+        cfg, d = self.cfg, self.cfg.demonstrations
+        shape = self.env.observation_space.shape
+        if demos is None:
+            demos = load_demonstrations(d.dataset, shape, None, d.max_episodes)
+        memory = demo_memory(demos, shape, cfg.discrete, cfg.replay_memory.n_step,
+                             cfg.discount_factor, cfg.seed, cfg.replay_memory.random_shift)
+        if d.bc_weight:
+            size = d.batch_size or cfg.replay_memory.sample_size
+            self.agent.bc_batches = lambda: memory.sample(size)
+            self.agent.bc_weight = d.bc_weight
+        return memory
+
     def _learn_from_demonstrations(self) -> None:
         from .demos import (
             action_agreement,
-            demo_memory,
             fill_memory,
             load_demonstrations,
             pretrain,
@@ -165,9 +182,8 @@ class Trainer:
         demos = load_demonstrations(d.dataset, shape, table, d.max_episodes)
         report: dict[str, Any] = {"dataset": d.dataset, "transitions": len(demos),
                                   "agreement_before": action_agreement(self.agent, demos, table)}
+        memory = self._demo_batches(demos) if d.pretrain_updates or d.bc_weight else None
         if d.pretrain_updates:
-            memory = demo_memory(demos, shape, cfg.discrete, cfg.replay_memory.n_step,
-                                 cfg.discount_factor, cfg.seed, cfg.replay_memory.random_shift)
             started = time.perf_counter()
 
             def step(done: int, loss: float) -> None:

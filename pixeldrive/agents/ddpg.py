@@ -7,7 +7,7 @@ once (target) on the next observations — no pass is repeated.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from copy import deepcopy
 from typing import Any
 
@@ -89,6 +89,10 @@ class DDPGAgent(Agent):
         )
         self.explorer = NoisyContinuousExploration(noise, schedule, ACTION_LOW, ACTION_HIGH)
         self._bc_optimizer: torch.optim.Optimizer | None = None
+        # set by the trainer with demonstrations.bc_weight: batches of demonstrations whose
+        # controls the actor keeps imitating during RL
+        self.bc_batches: Callable[[], Batch] | None = None
+        self.bc_weight = 0.0
 
     @torch.no_grad()
     def policy(self, obs: np.ndarray) -> np.ndarray:
@@ -185,7 +189,18 @@ class DDPGAgent(Agent):
                 else tuple(x.detach() for x in critic_f)
             )
         a = ac.actor.act_from_features(actor_f)
-        loss = -self._actor_q(f_c, a).mean()
+        q = self._actor_q(f_c, a)
+        if self.bc_batches is None or not self.bc_weight:
+            loss = -q.mean()
+        else:
+            # TD3+BC: Q scaled to unit size so that bc_weight means the same at any reward
+            # scale; the demonstrations keep the actor near what it was cloned to do while
+            # the critic's action gradients are still wrong away from the demonstrated actions
+            demo = self.bc_batches()
+            d_obs = torch.from_numpy(np.ascontiguousarray(demo.obs)).to(self.device)
+            d_act = torch.from_numpy(np.ascontiguousarray(demo.actions)).float().to(self.device)
+            bc = nn.functional.mse_loss(ac.actor(d_obs), d_act)
+            loss = -q.mean() / q.abs().mean().detach().clamp_min(1e-6) + self.bc_weight * bc
         clip_and_step(loss, self.actor_optimizer, ac.actor_parameters(), self.cfg.clip_grad_norm)
         return loss.item()
 

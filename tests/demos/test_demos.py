@@ -112,3 +112,29 @@ def test_a_pretraining_only_run_evaluates_and_saves(expert_dataset, tmp_path):
     assert (tmp_path / "run" / "checkpoints").is_dir()
     report = json.loads((tmp_path / "run" / "demonstrations.json").read_text())
     assert report["pretrain_updates"] == 30 and report["pretrain_seconds"] > 0
+
+
+def test_cloning_continues_during_rl_with_bc_weight(expert_dataset, tmp_path):
+    demos = {"dataset": str(expert_dataset), "pretrain_updates": 20, "pretrain_td": False,
+             "bc_weight": 2.5}
+    cfg = load_config("td3", {**SMALL, "demonstrations": demos, "total_steps": 60,
+                              "start_training_at": 20, "training_interval": 1,
+                              "evaluation_samples": 0, "eval_interval": 0})
+    trainer = Trainer(cfg, tmp_path / "run")
+    calls = []
+    source = trainer.agent.bc_batches
+    trainer.agent.bc_batches = lambda: calls.append(1) or source()
+    trainer.train()
+    updates = trainer.counters.updates
+    assert updates > 10 and len(calls) == updates // cfg.td3.policy_delay
+    # a resumed run gets its cloning source back (it is not in the checkpoint)
+    resumed = Trainer(cfg.model_copy(update={"total_steps": 80}), tmp_path / "run", resume=True)
+    assert resumed.agent.bc_batches is not None and resumed.agent.bc_weight == 2.5
+
+
+def test_bc_weight_is_refused_for_the_dqn_family(expert_dataset):
+    from pixeldrive.config import ConfigError
+
+    with pytest.raises(ConfigError, match="bc_weight"):
+        load_config("ddqn", {**SMALL, "demonstrations": {"dataset": str(expert_dataset),
+                                                         "bc_weight": 1.0}})
