@@ -55,3 +55,4 @@ demonstrations:
   pretrain_updates: 4000
   pretrain_td: false            # clone only: the critic waits for the fine-tuning
   batch_size: 64
+  bc_weight: 2.5                # with total_steps > 0: keep cloning during TD3 (TD3+BC); see docs/training.md
