@@ -48,7 +48,8 @@ def bf16_supported(device: str | torch.device = "cpu") -> bool:
 
 
 def relu_init(module: nn.Module) -> None:
-    """Orthogonal weights with the ReLU gain √2 and zero biases for every conv and linear layer.
+    """Orthogonal weights and zero biases: the ReLU gain √2 for the convolutions, 1 for the
+    linear layers.
 
     PyTorch's default init shrinks the signal by about √3 per layer; through the four layers
     of the Mnih encoder the 512 features of two different frames then differ by well under a
@@ -57,7 +58,9 @@ def relu_init(module: nn.Module) -> None:
     """
     for m in module.modules():
         if isinstance(m, (nn.Conv2d, nn.Linear)):
-            nn.init.orthogonal_(m.weight, gain=math.sqrt(2.0))
+            # the last layer at gain 1: features about as large as the conv signal, not √2 more
+            gain = 1.0 if isinstance(m, nn.Linear) else math.sqrt(2.0)
+            nn.init.orthogonal_(m.weight, gain=gain)
             nn.init.zeros_(m.bias)
 
 

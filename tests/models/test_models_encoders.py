@@ -150,13 +150,14 @@ def test_state_encoder_rejects_bad_arguments(args: tuple) -> None:
 
 
 def test_mnih_init_keeps_the_signal_and_tells_frames_apart() -> None:
-    # orthogonal rows of norm √2, zero biases, in every layer
+    # orthogonal rows, of norm √2 in the convolutions and 1 in the linear layer; zero biases
     enc = MnihEncoder()
     for m in enc.modules():
         if isinstance(m, (nn.Conv2d, nn.Linear)):
             w = m.weight.detach().reshape(m.weight.shape[0], -1)
             gram = w @ w.T if w.shape[0] <= w.shape[1] else w.T @ w
-            assert torch.allclose(gram, 2.0 * torch.eye(gram.shape[0]), atol=1e-3)
+            norm = 1.0 if isinstance(m, nn.Linear) else 2.0
+            assert torch.allclose(gram, norm * torch.eye(gram.shape[0]), atol=1e-3)
             assert torch.count_nonzero(m.bias) == 0
     # so features of ordinary frames are of unit order and differ from frame to frame: with
     # PyTorch's default init they come out near 0.01 and nearly equal for every input
