@@ -10,8 +10,6 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("stable_baselines3")
-
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "learning.py"
 FIGURES = ("train_wall_s", "updates", "lap_completion_rate", "mean_progress", "mean_speed",
            "off_track_rate", "mean_return", "speed_vs_expert")
