@@ -219,7 +219,7 @@ def run_record(args: argparse.Namespace) -> int:
     view = {"camera": args.camera}
     agent_cfg = agent = None
     if args.checkpoint is not None:
-        from ..policy import load_agent
+        from ..policy import greedy, load_agent
 
         agent_cfg, agent, ckpt = load_agent(args.checkpoint)
         if agent_cfg.env.source != "sim" or agent_cfg.env.obs_type != "pixels":
@@ -233,15 +233,16 @@ def run_record(args: argparse.Namespace) -> int:
     env = gym.make("pixeldrive/Race-v0", track_seed=args.track_seed, difficulty=args.difficulty,
                    laps=args.laps, max_steps=args.max_steps,
                    render_mode="rgb_array" if args.raw else None, **view)
+    if args.disturb is not None:
+        from ..envs import ControlDisturbance
+
+        # under any discretization: the noise goes onto the continuous controls
+        env = ControlDisturbance(env, args.disturb, seed=args.seed)
     if agent_cfg is not None and agent_cfg.discrete:
         from ..envs import DiscretizeControls
 
         d = agent_cfg.env.discrete
         env = DiscretizeControls(env, d.steer, d.accel, d.brake)
-    if args.disturb is not None:
-        from ..envs import ControlDisturbance
-
-        env = ControlDisturbance(env, args.disturb, seed=args.seed)
     writer = writer_for_env(
         args.out, env, source="sim", force=args.force, rewards="torcs",
         preprocessing={"renderer": "pixeldrive sim camera, gray", "camera": view["camera"],
@@ -264,7 +265,7 @@ def run_record(args: argparse.Namespace) -> int:
         try:
             with bar:
                 controller = (sim_controller(args.controller, env, args.seed) if agent is None
-                              else (lambda obs: agent.act(obs, explore=False)))
+                              else greedy(agent))
                 record(env, controller, args.episodes, label=_labeller(args, env, agent_cfg),
                        writer=writer, seed=args.seed, raw=args.raw, on_step=step, on_episode=done,
                        meta={"controller": args.controller, "checkpoint": args.checkpoint,

@@ -145,6 +145,14 @@ def test_sim_smoke_run_end_to_end(tmp_path: Path, capsys) -> None:
     assert np.array_equal(lab.frames, ep.frames)
     assert lab.meta["label"] == "expert"
     assert not np.array_equal(lab.action_index, ep.action_index)
+    # a discrete agent can be disturbed too: the noise goes onto the continuous controls
+    noisy = tmp_path / "noisy"
+    assert main(["record", "--controller", "agent", "--checkpoint", str(run), "--out", str(noisy),
+                 "--track-seed", "oval", "--max-steps", "15", "--disturb", "0.3"]) == 0
+    shaken = next(Dataset(noisy).episodes())
+    assert np.array_equal(shaken.action_index[0], ep.action_index[0])
+    assert any(abs(shaken.info(t + 1)["executed_steer"] - shaken.actions[t, 0]) > 1e-3
+               for t in range(shaken.steps))
     assert main(["record", "--controller", "agent", "--out", str(tmp_path / "x")]) == 2
 
     # the policy alone: smaller, and it acts exactly like the whole checkpoint
