@@ -278,6 +278,9 @@ class TrainConfig(_Strict):
             fail("env.reward", "the estimator reads perspective views; use the chase or driver "
                  "camera")
         rm = self.replay_memory
+        if rm.random_shift and self.env.obs_type == "state":
+            fail("replay_memory.random_shift", "shifts move image pixels; the state observation "
+                 "has none (set it to 0)")
         if rm.mode != "online" and rm.sample_size > rm.memory_size:
             fail("replay_memory.sample_size", f"{rm.sample_size} is more than memory_size "
                  f"{rm.memory_size}")

@@ -116,8 +116,7 @@ def demo_memory(demos: Demonstrations, obs_shape: Sequence[int], discrete: bool,
     memory = ReplayMemory(len(demos) + 1, tuple(obs_shape),
                           action_shape=() if discrete else (3,),
                           action_dtype=np.int64 if discrete else np.float32, seed=seed,
-                          n_step=n_step, gamma=gamma,
-                          random_shift=random_shift if len(obs_shape) == 3 else 0)
+                          n_step=n_step, gamma=gamma, random_shift=random_shift)
     fill_memory(memory, demos)
     return memory
 

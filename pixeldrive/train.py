@@ -129,7 +129,7 @@ class Trainer:
             action_shape=() if cfg.discrete else space.shape,
             action_dtype=np.int64 if cfg.discrete else np.float32, mode=rm.mode,
             seed=cfg.seed, n_step=rm.n_step, gamma=cfg.discount_factor,
-            random_shift=rm.random_shift if len(self.env.observation_space.shape) == 3 else 0)
+            random_shift=rm.random_shift)
         self.counters = Counters()
         self.last_eval: dict[str, Any] | None = None
         self.start_training_at = cfg.start_training_at

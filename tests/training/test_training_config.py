@@ -74,6 +74,7 @@ BAD_OVERRIDES = [
     ("ddpg", {"env.size": 32}, "env.size"),
     ("dqn", {"replay_memory.sample_size": 200, "replay_memory.memory_size": 100},
      "replay_memory.sample_size"),
+    ("ddpg-state", {"replay_memory.random_shift": 4}, "replay_memory.random_shift"),
     ("dqn", {"env.track_seeds": "9-3"}, "env.track_seeds"),
     ("dqn", {"env.eval_track_seeds": "10-x"}, "env.eval_track_seeds"),
     ("dqn", {"env.track_seeds": ""}, "env.track_seeds"),
