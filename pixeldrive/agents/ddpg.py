@@ -199,7 +199,8 @@ class DDPGAgent(Agent):
             demo = self.bc_batches()
             d_obs = torch.from_numpy(np.ascontiguousarray(demo.obs)).to(self.device)
             d_act = torch.from_numpy(np.ascontiguousarray(demo.actions)).float().to(self.device)
-            bc = nn.functional.mse_loss(ac.actor(d_obs), d_act)
+            # like the Q term, never through a shared encoder (the actor optimizer leaves it out)
+            bc = nn.functional.mse_loss(ac.actor(d_obs, detach_features=ac.shares_encoder), d_act)
             loss = -q.mean() / q.abs().mean().detach().clamp_min(1e-6) + self.bc_weight * bc
         clip_and_step(loss, self.actor_optimizer, ac.actor_parameters(), self.cfg.clip_grad_norm)
         return loss.item()
