@@ -146,10 +146,11 @@ def action_agreement(agent: Agent, demos: Demonstrations, table: np.ndarray | No
     share of steps where all three agree (`all`). A discrete agent's index is read through
     `table`.
     """
-    picked = np.concatenate([agent.greedy_actions(np.stack(demos.obs[i:i + 512]))
-                             for i in range(0, len(demos), 512)]) if len(demos) else None
-    if picked is None:
+    if not len(demos):
         return {"steer": 0.0, "accel": 0.0, "brake": 0.0, "mean": 0.0, "all": 0.0}
+    # stacked 512 at a time: the demonstrations are kept as separate arrays
+    picked = np.concatenate([agent.greedy_actions(np.stack(demos.obs[i:i + 512]))
+                             for i in range(0, len(demos), 512)])
     acts = (table[picked] if agent.discrete else picked).astype(np.float32)
     close = np.abs(acts - demos.controls) <= tolerance
     per = close.mean(axis=0)
