@@ -31,6 +31,7 @@ from pathlib import Path
 
 import torch
 
+from pixeldrive.checkpoint import atomic_write_text
 from pixeldrive.cli import main as cli
 from pixeldrive.data import Dataset
 
@@ -47,13 +48,6 @@ def evaluate(run_dir: Path, tracks: str, episodes: int) -> dict:
     run(["eval", "--checkpoint", str(run_dir), "--track-seeds", tracks,
          "--episodes", str(episodes), "--out", str(out)])
     return json.loads(out.read_text())
-
-
-def write_json(path: Path, data: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(data, indent=1))
-    os.replace(tmp, path)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -109,7 +103,9 @@ def main(argv: list[str] | None = None) -> int:
                                             "mean_speed")}}
         result["rounds"].append(row)
         result["wall_s"] = time.perf_counter() - started
-        write_json(Path(args.out), result)
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(out, json.dumps(result, indent=1))
         print(f"round {k}: {steps} demonstrated steps → held-out progress "
               f"{row['mean_progress']:.3f} laps, laps completed {row['lap_completion_rate']:.0%},"
               f" speed vs expert {row['speed_vs_expert']:.2f}", flush=True)

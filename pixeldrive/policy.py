@@ -48,10 +48,12 @@ def load_agent(name_or_path: str, device: str = "cpu") -> tuple[TrainConfig, Age
     return cfg, agent, ckpt
 
 
-def export_policy(name_or_path: str, out: str | Path, name: str | None = None) -> Path:
+def export_policy(name_or_path: str, out: str | Path, name: str | None = None
+                  ) -> tuple[TrainConfig, Path]:
     """Write the policy network of a checkpoint alone (no critic, targets or optimizer state)
     as a checkpoint under `out` that `load_agent` reads, for evaluation and play only; it is
     named `name` (default: the source checkpoint's name) and becomes `out`'s latest.
+    Returns the agent's config and the written checkpoint.
 
     A TD3 checkpoint of the default size holds 35 MB of weights; its actor alone, 14 MB.
     """
@@ -61,8 +63,8 @@ def export_policy(name_or_path: str, out: str | Path, name: str | None = None) -
     keep = {k: v for k, v in meta.items()
             if k not in ("aliases", "optimizers", "format_version", "saved_at")}
     keep.update(policy_only=module, exported_from=str(ckpt))
-    return save_checkpoint(Path(out), name or ckpt.name, {module: agent.modules()[module]}, {},
-                           keep)
+    return cfg, save_checkpoint(Path(out), name or ckpt.name, {module: agent.modules()[module]},
+                                {}, keep)
 
 
 def greedy(agent: Agent) -> Any:

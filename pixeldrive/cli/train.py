@@ -207,13 +207,12 @@ def run_eval(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
-    from ..checkpoint import atomic_write_text, read_meta
-    from ..config import dump_config, validate_config
+    from ..checkpoint import atomic_write_text
+    from ..config import dump_config
     from ..policy import export_policy
 
-    ckpt = export_policy(args.checkpoint, args.out, args.name)
+    cfg, ckpt = export_policy(args.checkpoint, args.out, args.name)
     out = Path(args.out)
-    cfg = validate_config(read_meta(ckpt)["config"], str(ckpt / "meta.json"))
     atomic_write_text(out / "config.yaml", dump_config(cfg))
     if args.eval:
         atomic_write_text(out / "eval.json", Path(args.eval).read_text())
