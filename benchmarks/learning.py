@@ -31,9 +31,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -44,13 +42,15 @@ import numpy as np
 import torch
 import yaml
 
-import pixeldrive
 from pixeldrive.checkpoint import CheckpointError, atomic_write_text, read_meta, resolve_checkpoint
 from pixeldrive.config import load_config, parse_seed_list, set_dotted
 from pixeldrive.envs.factory import make_env
 from pixeldrive.evaluate import evaluate
 from pixeldrive.report import read_jsonl
 from pixeldrive.train import Trainer
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from learning_report import machine, plot, show, summary, table  # noqa: E402
 
 EVAL_SEED = 10_000  # the Trainer's evaluation seed: every entry drives the same episodes
 METRICS = ("lap_completion_rate", "mean_progress", "mean_speed", "off_track_rate",
@@ -108,6 +108,8 @@ def train_config(preset: str, args: argparse.Namespace, seed: int, extra: dict[s
 
 
 def curve_row(row: dict[str, Any]) -> dict[str, Any]:
+    """A row of evals.jsonl as a curve point; the Trainer's clock names are translated."""
+    row = {"train_wall_s": row.get("train_time"), "eval_wall_s": row.get("eval_seconds"), **row}
     return {k: row.get(k) for k in CURVE}
 
 
@@ -118,52 +120,17 @@ def read_json(path: Path) -> dict[str, Any]:
         return {}
 
 
-class ClockedTrainer(Trainer):
-    """The project's Trainer with a clock that leaves evaluations out: its rows in evals.jsonl
-    also hold `updates`, `train_wall_s` and `eval_wall_s`, and clock.json keeps the training
-    seconds at the latest checkpoint for a resume."""
+class ReportingTrainer(Trainer):
+    """The project's Trainer, handing each evaluation's curve row to `on_eval`."""
 
     def __init__(self, cfg, run_dir: Path, resume: bool, on_eval) -> None:
         super().__init__(cfg, run_dir, resume=resume)
-        self.on_eval, self.base_s, self.t0, self.paused = on_eval, 0.0, time.perf_counter(), 0.0
-        clock = read_json(self.run_dir / "clock.json")
-        if not resume:  # pretraining on demonstrations ran in __init__: it counts
-            done = read_json(self.run_dir / "demonstrations.json")
-            self.base_s = float(done.get("pretrain_seconds") or 0.0)
-        if resume and clock.get("steps") == self.counters.steps:
-            self.base_s = clock["train_wall_s"]
-        elif resume:  # a hard kill between checkpoint and clock: the Trainer's own wall time
-            self.base_s = self.counters.wall_time - sum(
-                e.get("eval_wall_s") or 0.0 for e in read_jsonl(self.run_dir / "evals.jsonl"))
-
-    def train_s(self) -> float:
-        return self.base_s + time.perf_counter() - self.t0 - self.paused
-
-    def train(self) -> dict[str, Any]:
-        self.t0, self.paused = time.perf_counter(), 0.0
-        return super().train()
+        self.on_eval = on_eval
 
     def run_eval(self) -> dict[str, Any]:
-        self.eval_start, self.eval_train_s = time.perf_counter(), self.train_s()
-        try:
-            out = super().run_eval()
-            self.on_eval(curve_row(self.logged))
-            return out
-        finally:
-            self.paused += time.perf_counter() - self.eval_start
-
-    def _log(self, name: str, row: dict[str, Any]) -> None:
-        if name == "evals.jsonl":
-            row = self.logged = {**row, "updates": self.counters.updates,
-                                 "train_wall_s": self.eval_train_s,
-                                 "eval_wall_s": time.perf_counter() - self.eval_start}
-        super()._log(name, row)
-
-    def save(self) -> Path:
-        path = super().save()
-        atomic_write_text(self.run_dir / "clock.json", json.dumps(
-            {"steps": self.counters.steps, "train_wall_s": self.train_s()}))
-        return path
+        out = super().run_eval()
+        self.on_eval(curve_row(out))
+        return out
 
 
 def run_ours(name: str, seed: int, args, run_dir: Path, record) -> list[dict]:
@@ -184,7 +151,7 @@ def run_ours(name: str, seed: int, args, run_dir: Path, record) -> list[dict]:
         if steps >= cfg.total_steps and evals and evals[-1]["steps"] == steps:
             print(f"{name} seed {seed}: finished at {steps} env steps, skipped")
             return [curve_row(e) for e in evals]
-    trainer = ClockedTrainer(cfg, run_dir, steps is not None, record)
+    trainer = ReportingTrainer(cfg, run_dir, steps is not None, record)
     for row in read_jsonl(run_dir / "evals.jsonl"):  # what a resumed run measured before
         record(curve_row(row), quiet=True)
     if trainer.train()["stop_reason"] in ("SIGINT", "SIGTERM"):
@@ -305,103 +272,6 @@ def run_sb3(name: str, seed: int, args, run_dir: Path, record) -> list[dict]:
     env.close()
     eval_env.close()
     return [curve_row(r) for r in read_jsonl(log)]
-
-
-def summary(curve: list[dict[str, Any]]) -> dict[str, Any]:
-    if not curve:
-        return {}
-    last = curve[-1]
-    wall, updates = last["train_wall_s"], last["updates"]
-    return {"env_steps": last["steps"], "train_wall_s": wall, "updates": updates,
-            "updates_per_s": updates / wall if wall and updates is not None else None,
-            "env_steps_per_s": last["steps"] / wall if wall else None,
-            "final_lap_completion_rate": last["lap_completion_rate"],
-            "final_mean_progress": last["mean_progress"],
-            "final_speed_vs_expert": last["speed_vs_expert"],
-            "best_mean_progress": max(r["mean_progress"] or 0.0 for r in curve)}
-
-
-def fmt(v: Any, spec: str = ".3f") -> str:
-    return "-" if v is None else format(v, spec)
-
-
-def show(name: str, seed: int, r: dict[str, Any]) -> None:
-    print(f"{name:>14} seed {seed}: {r['steps']:>7} steps {fmt(r['train_wall_s'], '8.0f')} s "
-          f"{fmt(r['updates'], '>7')} updates | progress {fmt(r['mean_progress'])} laps, laps "
-          f"{fmt(r['lap_completion_rate'], '.0%')}, off-road {fmt(r['off_track_rate'], '.0%')}, "
-          f"speed/expert {fmt(r['speed_vs_expert'], '.2f')}, return "
-          f"{fmt(r['mean_return'], '.1f')}", flush=True)
-
-
-def plot(results: dict[str, Any], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4.6), sharey=True)
-    for name, entry in results["entries"].items():
-        curves = [s["curve"] for s in entry["seeds"].values() if s["curve"]]
-        at = {}  # env steps -> the seeds' rows there
-        for r in (r for c in curves for r in c if r["mean_progress"] is not None):
-            at.setdefault(r["steps"], []).append(r)
-        if not at:
-            continue
-        steps = sorted(at)
-        prog = [[r["mean_progress"] for r in at[s]] for s in steps]
-        hours = [np.mean([(r["train_wall_s"] or 0.0) / 3600 for r in at[s]]) for s in steps]
-        for ax, x in zip(axes, (steps, hours), strict=True):
-            (line,) = ax.plot(x, [np.mean(p) for p in prog], "o-", ms=3,
-                              label=f"{name} ({len(curves)} seeds)")
-            if len(curves) > 1:
-                ax.fill_between(x, [min(p) for p in prog], [max(p) for p in prog],
-                                color=line.get_color(), alpha=0.2)
-    s = results["settings"]
-    for ax, label in zip(axes, ("env steps", "wall-clock hours of training"), strict=True):
-        ax.set_xlabel(label)
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel(f"mean progress (laps), {s['eval_episodes']} episodes on {s['eval_tracks']}")
-    axes[0].legend(fontsize=8)
-    fig.suptitle(f"pixeldrive/Race-v0 ({s['difficulty']}), held-out tracks, no exploration")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    os.replace(tmp, path)
-
-
-def table(results: dict[str, Any]) -> None:
-    from rich.console import Console
-    from rich.table import Table
-
-    t = Table(title="last evaluation on the held-out tracks, mean over seeds")
-    for col in ("entry", "seeds", "steps", "train h", "upd/s", "progress", "laps", "vs expert"):
-        t.add_column(col, justify="left" if col == "entry" else "right")
-    for name, entry in results["entries"].items():
-        sums = [r["summary"] for r in entry["seeds"].values() if r.get("summary")]
-
-        def mean(key: str, sums=sums) -> float | None:
-            vals = [s[key] for s in sums if s.get(key) is not None]
-            return float(np.mean(vals)) if vals else None
-
-        t.add_row(name, str(len(sums)), fmt(mean("env_steps"), ",.0f"),
-                  fmt(mean("train_wall_s") and mean("train_wall_s") / 3600, ".2f"),
-                  fmt(mean("updates_per_s"), ".1f"), fmt(mean("final_mean_progress")),
-                  fmt(mean("final_lap_completion_rate"), ".0%"),
-                  fmt(mean("final_speed_vs_expert"), ".2f"))
-    Console().print(t)
-
-
-def machine(device: str) -> dict[str, Any]:
-    git = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                         cwd=Path(__file__).parent, check=False)
-    cuda = device.startswith("cuda") and torch.cuda.is_available()
-    return {"cpus": os.cpu_count(), "torch": torch.__version__,
-            "torch_threads": torch.get_num_threads(), "python": platform.python_version(),
-            "platform": platform.platform(), "pixeldrive": pixeldrive.__version__,
-            "commit": git.stdout.strip() or None,
-            "gpu": torch.cuda.get_device_name(0) if cuda else None}
 
 
 def parser() -> argparse.ArgumentParser:

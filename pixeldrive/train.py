@@ -51,7 +51,8 @@ class Counters:
     steps: int = 0
     episodes: int = 0
     updates: int = 0
-    wall_time: float = 0.0  # seconds of training, summed over resumed sessions
+    wall_time: float = 0.0  # seconds of the run, evaluations included, summed over sessions
+    eval_time: float = 0.0  # the part of wall_time spent in evaluations
     best_mean100: float = float("-inf")
     returns: list[float] = field(default_factory=list)  # the last 100 episode returns
     demo_steps: int = 0  # demonstrated transitions learned from (not env steps)
@@ -131,12 +132,16 @@ class Trainer:
             seed=cfg.seed, n_step=rm.n_step, gamma=cfg.discount_factor,
             random_shift=rm.random_shift)
         self.counters = Counters()
+        self._session_start: float | None = None  # set while train() runs
+        self._wall_at_start = 0.0
         self.last_eval: dict[str, Any] | None = None
         self.start_training_at = cfg.start_training_at
         self.losses: deque[float] = deque(maxlen=100)
         self.ckpt_dir = self.run_dir / "checkpoints"
         if resume:
             self._restore()
+            # a budget or device given at resume is the run's config from now on
+            atomic_write_text(self.run_dir / "config.yaml", dump_config(cfg))
             if cfg.demonstrations is not None and cfg.demonstrations.bc_weight:
                 self._demo_batches()  # the cloning source is not in the checkpoint
         else:
@@ -195,6 +200,7 @@ class Trainer:
                                    d.batch_size or cfg.replay_memory.sample_size, d.margin,
                                    on_update=step, td=d.pretrain_td))
             report["pretrain_seconds"] = time.perf_counter() - started
+            self.counters.wall_time += report["pretrain_seconds"]
             report["agreement_after"] = action_agreement(self.agent, demos, table)
         if d.seed_replay:
             fill_memory(self.replay, demos)
@@ -209,7 +215,8 @@ class Trainer:
             "obs_shape": list(self.env.observation_space.shape),
             "n_actions": int(self.env.action_space.n) if self.cfg.discrete else None,
             "counters": {"steps": c.steps, "episodes": c.episodes, "updates": c.updates,
-                         "wall_time": c.wall_time, "best_mean100": c.best_mean100,
+                         "wall_time": c.wall_time, "eval_time": c.eval_time,
+                         "best_mean100": c.best_mean100,
                          "returns": c.returns[-100:], "demo_steps": c.demo_steps},
             "agent_updates": self.agent.updates,
             "exploration": self.agent.exploration_state(),
@@ -230,6 +237,7 @@ class Trainer:
         c = meta["counters"]
         self.counters = Counters(steps=c["steps"], episodes=c["episodes"],
                                  updates=c["updates"], wall_time=c["wall_time"],
+                                 eval_time=c.get("eval_time", 0.0),
                                  best_mean100=c["best_mean100"], returns=list(c["returns"]),
                                  demo_steps=c.get("demo_steps", 0))
         self.last_eval = meta.get("last_eval")
@@ -244,7 +252,8 @@ class Trainer:
             f.write(json.dumps(row) + "\n")
 
     def run_eval(self) -> dict[str, Any]:
-        cfg = self.cfg
+        cfg, c = self.cfg, self.counters
+        started, train_time = time.perf_counter(), self.elapsed() - c.eval_time
         env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True)
         self.agent.train_mode(False)
         try:
@@ -256,12 +265,21 @@ class Trainer:
         finally:
             self.agent.train_mode(True)
             env.close()
+        seconds = time.perf_counter() - started
+        c.eval_time += seconds
         summary = {k: v for k, v in result.items() if k != "per_episode"}
-        self.last_eval = {"steps": self.counters.steps, **summary}
+        self.last_eval = {"steps": c.steps, "updates": c.updates, "train_time": train_time,
+                          "eval_seconds": seconds, **summary}
         self._log("evals.jsonl", {**self.last_eval, "per_episode": result["per_episode"]})
         return self.last_eval
 
     # -- the loop ---------------------------------------------------------------------------
+    def elapsed(self) -> float:
+        """Seconds of the run so far (pretraining and evaluations included), over sessions."""
+        if self._session_start is None:
+            return self.counters.wall_time
+        return self._wall_at_start + time.perf_counter() - self._session_start
+
     def _done(self) -> str | None:
         c, cfg = self.counters, self.cfg
         if c.steps >= cfg.total_steps:
@@ -278,8 +296,8 @@ class Trainer:
         rm = cfg.replay_memory
         next_eval = (c.steps // cfg.eval_interval + 1) * cfg.eval_interval \
             if cfg.eval_interval else None
-        session_start = time.perf_counter()
-        wall_at_start, steps_at_start = c.wall_time, c.steps
+        session_start = self._session_start = time.perf_counter()
+        self._wall_at_start, steps_at_start = c.wall_time, c.steps
         with StopFlag() as stop:
             try:
                 while self._done() is None and not stop.requested:
@@ -310,23 +328,24 @@ class Trainer:
                             self._tick(session_start, c.steps - steps_at_start)
                         if stop.requested or c.steps >= cfg.total_steps:
                             break
-                    c.wall_time = wall_at_start + time.perf_counter() - session_start
+                    c.wall_time = self.elapsed()
                     if done:  # an episode cut short by a stop request is not counted
                         self._end_episode(ep_return, ep_steps, c.steps - ep_start, info)
                         if c.episodes % cfg.snapshot_interval == 0:
                             self.save()
             finally:
-                c.wall_time = wall_at_start + time.perf_counter() - session_start
                 c.stop_reason = stop.requested or self._done() or "interrupted"
                 if cfg.eval_interval == 0 or self.last_eval is None or \
                         self.last_eval["steps"] != c.steps:
                     if not stop.requested and cfg.evaluation_samples:
                         self.run_eval()
+                c.wall_time = self.elapsed()
                 self.save()
                 from .report import write_report
                 write_report(self.run_dir)
         return {"stop_reason": c.stop_reason, "steps": c.steps, "episodes": c.episodes,
-                "updates": c.updates, "wall_time": c.wall_time, "last_eval": self.last_eval}
+                "updates": c.updates, "wall_time": c.wall_time, "eval_time": c.eval_time,
+                "last_eval": self.last_eval}
 
     def _end_episode(self, ep_return: float, ep_steps: int, steps: int, info: dict) -> None:
         c = self.counters

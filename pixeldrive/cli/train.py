@@ -168,7 +168,7 @@ def run_train(args: argparse.Namespace) -> int:
     ev = result["last_eval"] or {}
     console.print(f"stopped ({result['stop_reason']}) after {result['steps']:,} steps, "
                   f"{result['episodes']} episodes, {result['updates']:,} updates, "
-                  f"{result['wall_time'] / 60:.1f} min")
+                  f"{result['wall_time'] / 60:.1f} min ({result['eval_time'] / 60:.1f} of them evaluating)")
     if ev:
         console.print(f"last eval: progress {ev['mean_progress']:.2f} laps, lap completion "
                       f"{ev['lap_completion_rate']:.0%}, return {ev['mean_return']:.1f}")

@@ -70,6 +70,12 @@ def test_a_short_run_writes_its_folder(run_dir: Path) -> None:
     evals = jsonl(run_dir / "evals.jsonl")
     assert [e["steps"] for e in evals] == [100, 200]
     assert all(len(e["per_episode"]) == 1 for e in evals)
+    # the clock: training seconds before each evaluation leave the evaluations out
+    assert [e["updates"] for e in evals] == [100 - 40 + 1, 200 - 40 + 1]
+    assert all(e["eval_seconds"] > 0 for e in evals)
+    assert 0 < evals[0]["train_time"] < evals[1]["train_time"]
+    assert result["eval_time"] == pytest.approx(sum(e["eval_seconds"] for e in evals))
+    assert evals[1]["train_time"] + result["eval_time"] <= result["wall_time"]
 
     # snapshots every 4 episodes (steps 80, 160) and the final one
     names = [p.name for p in load_every_checkpoint(run_dir)]
@@ -113,6 +119,7 @@ def test_resume_continues_every_counter(algorithm: str, run_dir: Path) -> None:
 
     resumed_cfg = load_run_config(run_dir).model_copy(update={"total_steps": second_budget})
     second = Trainer(resumed_cfg, run_dir, resume=True)
+    assert load_run_config(run_dir).total_steps == second_budget  # the new budget sticks
     c = second.counters
     assert (c.steps, c.episodes, c.updates) == (first_budget, 15, updates1)
     assert second.agent.updates == first.agent.updates == updates1
