@@ -152,6 +152,8 @@ class StrategyConfig(_Strict):
     mu: float | tuple[float, float, float] = (0.0, 0.5, -0.1)
     sigma: float | tuple[float, float, float] = (0.3, 0.2, 0.05)
     dt: float = Field(1.0, gt=0.0)
+    # epsilon_greedy: the probability that a random action brakes (None: uniform over actions)
+    random_brake: float | None = Field(None, ge=0.0, le=1.0)
 
     @model_validator(mode="after")
     def _consistent(self) -> StrategyConfig:
@@ -249,6 +251,8 @@ class TrainConfig(_Strict):
                      f"actions; {self.algorithm} needs epsilon_greedy")
             if self.strategy.epsilon > 1:
                 fail("strategy.epsilon", "epsilon-greedy takes a probability, at most 1")
+            if self.strategy.random_brake is not None and self.env.discrete.brake < 2:
+                fail("strategy.random_brake", "env.discrete has one brake level; nothing to weigh")
             if self.actor_optimizer or self.critic_optimizer:
                 fail("actor_optimizer", f"{self.algorithm} takes `optimizer`, not actor/critic ones")
             if self.algorithm == "d3qn" and not self.network.dueling:
@@ -263,6 +267,9 @@ class TrainConfig(_Strict):
                      "needs ornstein_uhlenbeck or gaussian")
             if self.optimizer is not None:
                 fail("optimizer", f"{self.algorithm} takes actor_optimizer and critic_optimizer")
+            if self.strategy.random_brake is not None:
+                fail("strategy.random_brake", "weighs epsilon-greedy's random actions; for "
+                     f"{self.algorithm} set the brake noise's mu instead")
             if self.network.dueling:
                 fail("network.dueling", "dueling heads are for the DQN family")
             if self.soft_target_update_rate is None and self.target_update_interval is None:

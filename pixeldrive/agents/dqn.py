@@ -27,7 +27,7 @@ from .base import (
     soft_update,
     td_loss,
 )
-from .exploration import EpsilonGreedy, EpsilonSchedule
+from .exploration import EpsilonGreedy, EpsilonSchedule, brake_weights
 from .replay import Batch
 
 
@@ -59,7 +59,10 @@ class DQNAgent(Agent):
         self.target = deepcopy(self.online)
         self.target.requires_grad_(False)
         self.optimizer = make_optimizer(self.online.parameters(), cfg.optimizers()["q"])
-        s = cfg.strategy
+        s, d = cfg.strategy, cfg.env.discrete
+        if s.random_brake is not None and n_actions != d.n_actions:
+            raise ValueError(f"strategy.random_brake: the env has {n_actions} actions, not the "
+                             f"{d.n_actions} of env.discrete's control grid")
         self.explorer = EpsilonGreedy(
             n_actions,
             EpsilonSchedule(
@@ -71,6 +74,8 @@ class DQNAgent(Agent):
                 s.epsilon_decay_per_step,
             ),
             rng=self.rng,
+            weights=None if s.random_brake is None else brake_weights(
+                (d.steer, d.accel, d.brake), s.random_brake),
         )
 
     @torch.no_grad()

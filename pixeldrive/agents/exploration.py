@@ -129,15 +129,35 @@ class EpsilonSchedule:
         self.t = int(state["t"])
 
 
+def brake_weights(levels: tuple[int, int, int], random_brake: float) -> np.ndarray:
+    """Probabilities over a steer × accel × brake grid (brake fastest, as `DiscretizeControls`
+    orders it) under which a random action presses the brake with probability `random_brake`,
+    every brake level above 0 alike, and steer and accel stay uniform.
+
+    Uniform over the 1053 controls, a random action brakes 8 times in 9 at a mean of half
+    force, which outweighs the mean accel: a car driven at random stands still.
+    """
+    n_steer, n_accel, n_brake = levels
+    if not 0.0 <= random_brake <= 1.0:
+        raise ValueError(f"random_brake is a probability, got {random_brake}")
+    if n_brake < 2:
+        raise ValueError("random_brake needs at least two brake levels")
+    per_brake = np.full(n_brake, random_brake / (n_brake - 1))
+    per_brake[0] = 1.0 - random_brake
+    return np.tile(per_brake, n_steer * n_accel) / (n_steer * n_accel)
+
+
 class EpsilonGreedy:
-    """With probability epsilon a uniformly random action (the greedy one included), else the
-    greedy action. Works on one action or on an array of them (vectorized envs)."""
+    """With probability epsilon a random action (the greedy one included), else the greedy
+    action. Random actions are uniform, or drawn from `weights` (one probability per action).
+    Works on one action or on an array of them (vectorized envs)."""
 
     def __init__(
         self,
         n_actions: int,
         schedule: EpsilonSchedule,
         rng: np.random.Generator | int | None = None,
+        weights: ArrayLike | None = None,
     ) -> None:
         if n_actions < 1:
             raise ValueError(f"n_actions must be at least 1, got {n_actions}")
@@ -146,12 +166,24 @@ class EpsilonGreedy:
         self.n_actions = int(n_actions)
         self.schedule = schedule
         self.rng = as_generator(rng)
+        self.cumulative: np.ndarray | None = None
+        if weights is not None:
+            w = np.asarray(weights, dtype=np.float64)
+            if w.shape != (self.n_actions,) or np.any(w < 0) or not w.sum() > 0:
+                raise ValueError(f"weights must be {self.n_actions} non-negative numbers with a "
+                                 "positive sum")
+            self.cumulative = np.cumsum(w / w.sum())
 
     def select(self, greedy_action: int | np.ndarray) -> int | np.ndarray:
         greedy = np.asarray(greedy_action, dtype=np.int64)
         # Draw both numbers every call so the random stream does not depend on epsilon.
         explore = self.rng.random(greedy.shape) < self.schedule.value
-        random_action = self.rng.integers(self.n_actions, size=greedy.shape)
+        if self.cumulative is None:
+            random_action = self.rng.integers(self.n_actions, size=greedy.shape)
+        else:
+            u = self.rng.random(greedy.shape)
+            random_action = np.minimum(np.searchsorted(self.cumulative, u, side="right"),
+                                       self.n_actions - 1)
         chosen = np.where(explore, random_action, greedy)
         return int(chosen) if chosen.ndim == 0 else chosen
 

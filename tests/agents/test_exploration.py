@@ -2,6 +2,7 @@
 
 import json
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -11,7 +12,9 @@ from pixeldrive.agents.exploration import (
     GaussianNoise,
     NoisyContinuousExploration,
     OrnsteinUhlenbeckNoise,
+    brake_weights,
 )
+from pixeldrive.envs.wrappers import DiscretizeControls
 
 
 def test_linear_schedule_holds_until_decay_start_then_reaches_min_exactly_and_stays():
@@ -146,6 +149,45 @@ def test_epsilon_greedy_follows_its_schedule_and_resumes():
         original.schedule.step()
     resumed.load_state_dict(json.loads(json.dumps(original.state_dict())))
     assert [original.select(0) for _ in range(50)] == [resumed.select(0) for _ in range(50)]
+
+
+def test_random_brake_weights_random_actions_over_the_control_grid():
+    table = DiscretizeControls(_GridEnv(), 13, 9, 9)
+    weights = brake_weights((13, 9, 9), 0.1)
+    assert weights.shape == (1053,) and weights.sum() == pytest.approx(1.0)
+    explorer = EpsilonGreedy(1053, EpsilonSchedule(epsilon=1.0, method="none"), rng=8,
+                             weights=weights)
+    controls = table.table[explorer.select(np.zeros(40_000, np.int64))]
+    braking = controls[:, 2] > 0
+    assert braking.mean() == pytest.approx(0.1, abs=0.01)
+    # braking levels alike, steer and accel still uniform over their levels
+    assert np.abs(np.bincount(np.round(controls[braking, 2] * 8).astype(int), minlength=9)[1:]
+                  / braking.sum() - 1 / 8).max() < 0.03
+    assert controls[:, 1].mean() == pytest.approx(0.5, abs=0.01)
+    assert np.abs(np.bincount(np.round((controls[:, 0] + 1) * 6).astype(int), minlength=13)
+                  / 40_000 - 1 / 13).max() < 0.01
+    # uniform over the grid, a random action brakes 8 times in 9
+    uniform = EpsilonGreedy(1053, EpsilonSchedule(epsilon=1.0, method="none"), rng=9)
+    assert (table.table[uniform.select(np.zeros(20_000, np.int64))][:, 2] > 0).mean() \
+        == pytest.approx(8 / 9, abs=0.01)
+
+
+@pytest.mark.parametrize("bad", [dict(random_brake=1.5), dict(levels=(13, 9, 1))])
+def test_brake_weights_refuses_what_it_cannot_weigh(bad):
+    with pytest.raises(ValueError, match="random_brake"):
+        brake_weights(bad.get("levels", (13, 9, 9)), bad.get("random_brake", 0.1))
+
+
+def test_epsilon_greedy_refuses_weights_of_another_size():
+    with pytest.raises(ValueError, match="weights must be 5"):
+        EpsilonGreedy(5, EpsilonSchedule(epsilon=1.0), rng=0, weights=np.ones(4))
+
+
+class _GridEnv(gym.Env):
+    """Just enough of an env for `DiscretizeControls` to build its table."""
+
+    action_space = gym.spaces.Box(-1, 1, (3,))
+    observation_space = gym.spaces.Box(0, 1, (1,))
 
 
 def ar1_stationary_std(theta, sigma, dt):
