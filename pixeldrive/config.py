@@ -102,6 +102,10 @@ class EnvConfig(_Strict):
     start_speed: float = Field(0.0, ge=0.0, le=60.0)  # m/s at reset in training (eval: 0)
     offroad_grace: int = Field(0, ge=0)
     stuck_steps: int = Field(50, ge=1)
+    # rewards (negated) of the step that ends an episode off the road / stuck, in training;
+    # evaluation keeps the defaults so returns compare across configs
+    offroad_penalty: float = Field(20.0, ge=0.0)
+    stuck_penalty: float = Field(20.0, ge=0.0)
     discrete: DiscreteConfig = Field(default_factory=DiscreteConfig)
 
     @field_validator("track_seeds", "eval_track_seeds", mode="before")

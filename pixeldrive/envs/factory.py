@@ -27,7 +27,9 @@ def make_env(cfg: EnvConfig, discrete: bool, max_steps: int, evaluation: bool = 
             max_steps=max_steps, reward="torcs" if cfg.reward == "estimated" else cfg.reward,
             start="grid" if evaluation else cfg.start,
             start_speed=0.0 if evaluation else cfg.start_speed, offroad_grace=cfg.offroad_grace,
-            stuck_steps=cfg.stuck_steps, render_mode=render_mode)
+            stuck_steps=cfg.stuck_steps, render_mode=render_mode,
+            **({} if evaluation else {"offroad_penalty": cfg.offroad_penalty,
+                                      "stuck_penalty": cfg.stuck_penalty}))
         if estimated:
             from ..reward import EstimatedReward, RewardEstimator
 

@@ -278,3 +278,22 @@ def test_estimated_reward_hides_the_sims_reward_in_training_only():
     with pytest.raises(ConfigError) as exc:
         load_config("dqn", {"env.reward": "estimated", "env.source": "gym:CarRacing-v3"})
     assert exc.value.field == "env.reward"
+
+
+def test_episode_end_penalties_apply_in_training_and_not_in_evaluation():
+    from pixeldrive.envs.factory import make_env
+
+    cfg = load_config("td3", {"env.track_seeds": "oval", "env.eval_track_seeds": "oval",
+                              "env.stuck_steps": 3, "env.stuck_penalty": 45.0,
+                              "env.obs_type": "state"})
+
+    def stuck_reward(env) -> tuple[float, str]:
+        env.reset(seed=0)
+        for _ in range(10):
+            _, reward, term, _, info = env.step([0.0, 0.0, 1.0])
+            if term:
+                return reward, info["termination"]
+        raise AssertionError("a braking car never got stuck")
+
+    assert stuck_reward(make_env(cfg.env, False, 50)) == (-45.0, "stuck")
+    assert stuck_reward(make_env(cfg.env, False, 50, evaluation=True)) == (-20.0, "stuck")
