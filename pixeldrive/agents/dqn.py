@@ -89,7 +89,7 @@ class DQNAgent(Agent):
     def act(self, obs: np.ndarray, explore: bool) -> int:
         # decide first: a random action needs no forward pass
         if explore and self.explorer.rng.random() < self.explorer.schedule.value:
-            return int(self.explorer.rng.integers(self.n_actions))
+            return int(self.explorer.random_action())
         return int(np.argmax(self.q_values(obs)))
 
     def update(self, batch: Batch) -> dict[str, float]:

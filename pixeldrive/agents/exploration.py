@@ -178,14 +178,16 @@ class EpsilonGreedy:
         greedy = np.asarray(greedy_action, dtype=np.int64)
         # Draw both numbers every call so the random stream does not depend on epsilon.
         explore = self.rng.random(greedy.shape) < self.schedule.value
-        if self.cumulative is None:
-            random_action = self.rng.integers(self.n_actions, size=greedy.shape)
-        else:
-            u = self.rng.random(greedy.shape)
-            random_action = np.minimum(np.searchsorted(self.cumulative, u, side="right"),
-                                       self.n_actions - 1)
+        random_action = self.random_action(greedy.shape)
         chosen = np.where(explore, random_action, greedy)
         return int(chosen) if chosen.ndim == 0 else chosen
+
+    def random_action(self, shape: tuple[int, ...] = ()) -> np.ndarray:
+        """Random actions of `shape`, uniform or under `weights`."""
+        if self.cumulative is None:
+            return self.rng.integers(self.n_actions, size=shape)
+        u = self.rng.random(shape)
+        return np.minimum(np.searchsorted(self.cumulative, u, side="right"), self.n_actions - 1)
 
     def state_dict(self) -> dict[str, Any]:
         return {"schedule": self.schedule.state_dict(), "rng": self.rng.bit_generator.state}

@@ -309,3 +309,16 @@ def test_continuous_exploration_reset_and_resume():
         )
     original.reset()
     np.testing.assert_array_equal(original.noise.x, [0.0, 0.5, -0.1])
+
+
+def test_the_dqn_agent_explores_with_random_brake():
+    from pixeldrive.agents import make_agent
+    from pixeldrive.config import load_config
+
+    cfg = load_config("d3qn", {"strategy.random_brake": 0.2, "strategy.epsilon_decay": 0.0,
+                               "network.width": 0.25, "network.features": 32,
+                               "network.hidden": 32})
+    agent = make_agent(cfg, (4, 128, 128), 1053, "cpu", np.random.default_rng(0))
+    obs = np.zeros((4, 128, 128), np.uint8)
+    brakes = np.array([agent.act(obs, explore=True) % 9 for _ in range(4000)])
+    assert (brakes > 0).mean() == pytest.approx(0.2, abs=0.025)
