@@ -16,6 +16,9 @@ epsilon 1 -> 0.01 over the first 10 %, Adam 1e-4, grad norm 10. TD3 keeps SB3's 
 (Adam 1e-3, tau 0.005, policy delay 2, target noise 0.2 clipped at 0.5) with rl-zoo's
 Gaussian action noise of 0.1, and the same replay, batch and train_freq.
 
+`--set strategy.random_brake=P` also reaches SB3's DQN: its env's `action_space.sample()`,
+which SB3 explores with, then brakes at the same rate as our epsilon-greedy's random actions.
+
 In pieces: rerunning with the same `--keep DIR` resumes unfinished runs (ours from the
 Trainer's latest checkpoint, SB3's from the model saved at its last evaluation) and skips
 finished ones. Replay memories are not saved: a resumed run refills `start_training_at` (SB3:
@@ -45,6 +48,7 @@ import yaml
 from pixeldrive.checkpoint import CheckpointError, atomic_write_text, read_meta, resolve_checkpoint
 from pixeldrive.config import load_config, parse_seed_list, set_dotted
 from pixeldrive.envs.factory import make_env
+from pixeldrive.envs.wrappers import RandomBrakeSampling
 from pixeldrive.evaluate import evaluate
 from pixeldrive.report import read_jsonl
 from pixeldrive.train import Trainer
@@ -204,6 +208,10 @@ def run_sb3(name: str, seed: int, args, run_dir: Path, record) -> list[dict]:
     for row in rows:
         record(curve_row(row), quiet=True)
     env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps)
+    if cfg.discrete and cfg.strategy.random_brake is not None:  # SB3 explores by sample()
+        d = cfg.env.discrete
+        env = RandomBrakeSampling(env, (d.steer, d.accel, d.brake), cfg.strategy.random_brake,
+                                  seed=seed)
     eval_seeds = parse_seed_list(cfg.env.eval_track_seeds)
     eval_env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True,
                         track_seeds=eval_seeds)

@@ -102,3 +102,36 @@ class ControlDisturbance(gym.ActionWrapper):
         info = {**info, "executed_steer": float(e[0]), "executed_accel": float(e[1]),
                 "executed_brake": float(e[2])}
         return obs, reward, terminated, truncated, info
+
+
+class WeightedDiscrete(spaces.Discrete):
+    """`Discrete(n)` whose `sample()` draws from given probabilities instead of uniformly."""
+
+    def __init__(self, probabilities, seed: int | None = None) -> None:
+        p = np.asarray(probabilities, np.float64)
+        if p.ndim != 1 or (p < 0).any() or not p.sum() > 0:
+            raise ValueError("probabilities must be non-negative numbers with a positive sum")
+        super().__init__(len(p), seed=seed)
+        self.probabilities = p / p.sum()
+
+    def sample(self, mask=None, probability=None) -> np.int64:
+        if mask is not None or probability is not None:
+            return super().sample(mask=mask, probability=probability)
+        return np.int64(self.np_random.choice(self.n, p=self.probabilities))
+
+
+class RandomBrakeSampling(gym.Wrapper):
+    """The env's discrete control grid, with `action_space.sample()` braking at the rate
+    `random_brake` (see `agents.exploration.brake_weights`): for libraries that explore
+    through `action_space.sample()`, such as stable-baselines3's DQN."""
+
+    def __init__(self, env: gym.Env, levels: tuple[int, int, int], random_brake: float,
+                 seed: int | None = None) -> None:
+        from ..agents.exploration import brake_weights
+
+        super().__init__(env)
+        weights = brake_weights(levels, random_brake)
+        if env.action_space != spaces.Discrete(len(weights)):
+            raise ValueError(f"RandomBrakeSampling: the env's action space is "
+                             f"{env.action_space}, not Discrete({len(weights)}) of {levels}")
+        self.action_space = WeightedDiscrete(weights, seed=seed)

@@ -322,3 +322,15 @@ def test_the_dqn_agent_explores_with_random_brake():
     obs = np.zeros((4, 128, 128), np.uint8)
     brakes = np.array([agent.act(obs, explore=True) % 9 for _ in range(4000)])
     assert (brakes > 0).mean() == pytest.approx(0.2, abs=0.025)
+
+
+def test_random_brake_sampling_makes_sample_brake_at_its_rate():
+    from pixeldrive.envs.wrappers import RandomBrakeSampling
+
+    grid = DiscretizeControls(_GridEnv(), 13, 9, 9)
+    env = RandomBrakeSampling(grid, (13, 9, 9), 0.1, seed=0)
+    assert isinstance(env.action_space, gym.spaces.Discrete) and env.action_space.n == 1053
+    drawn = np.array([env.action_space.sample() for _ in range(20_000)])
+    assert (grid.table[drawn][:, 2] > 0).mean() == pytest.approx(0.1, abs=0.01)
+    with pytest.raises(ValueError, match="not Discrete"):
+        RandomBrakeSampling(DiscretizeControls(_GridEnv(), 5, 3, 3), (13, 9, 9), 0.1)

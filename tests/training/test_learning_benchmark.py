@@ -31,7 +31,8 @@ def test_tiny_budget_records_curves_and_resumes(tmp_path: Path, capsys) -> None:
             "--threads", "1", "--keep", str(keep), "--out", str(out),
             "--plot", str(tmp_path / "learning.png")]
     for item in ("network.width=0.25", "network.features=64", "replay_memory.memory_size=1000",
-                 "start_training_at=100", "num_max_steps=100"):
+                 "start_training_at=100", "num_max_steps=100",
+                 "strategy.random_brake=0.1"):  # SB3's DQN explores through the wrapped space
         argv += ["--set", item]
     for item in ("buffer_size=1000", "learning_starts=100"):
         argv += ["--sb3-set", item]
