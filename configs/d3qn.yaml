@@ -39,6 +39,7 @@ strategy:
   epsilon_decay_per_step: true
   epsilon_decay_start: 0
   min_epsilon: 0.05
+  random_brake: 0.1             # a random action brakes 1 time in 10, not 8 in 9: random driving moves
 optimizer: {optimizer: adam, learning_rate: 0.0001}
 loss: huber
 clip_grad_norm: 10.0
