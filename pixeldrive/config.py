@@ -158,6 +158,9 @@ class StrategyConfig(_Strict):
     dt: float = Field(1.0, gt=0.0)
     # epsilon_greedy: the probability that a random action brakes (None: uniform over actions)
     random_brake: float | None = Field(None, ge=0.0, le=1.0)
+    # epsilon_greedy: hold each random action for n ~ zeta(random_hold) steps (ε-z-greedy)
+    random_hold: float | None = Field(None, gt=1.0, le=10.0)
+    random_hold_max: int = Field(100, ge=1)
 
     @model_validator(mode="after")
     def _consistent(self) -> StrategyConfig:
@@ -274,6 +277,9 @@ class TrainConfig(_Strict):
             if self.strategy.random_brake is not None:
                 fail("strategy.random_brake", "weighs epsilon-greedy's random actions; for "
                      f"{self.algorithm} set the brake noise's mu instead")
+            if self.strategy.random_hold is not None:
+                fail("strategy.random_hold", "holds epsilon-greedy's random actions; "
+                     f"{self.algorithm}'s OU noise is already correlated in time")
             if self.network.dueling:
                 fail("network.dueling", "dueling heads are for the DQN family")
             if self.soft_target_update_rate is None and self.target_update_interval is None:

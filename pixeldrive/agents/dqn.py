@@ -76,6 +76,7 @@ class DQNAgent(Agent):
             rng=self.rng,
             weights=None if s.random_brake is None else brake_weights(
                 (d.steer, d.accel, d.brake), s.random_brake),
+            hold=s.random_hold, max_hold=s.random_hold_max,
         )
 
     @torch.no_grad()
@@ -88,8 +89,8 @@ class DQNAgent(Agent):
 
     def act(self, obs: np.ndarray, explore: bool) -> int:
         # decide first: a random action needs no forward pass
-        if explore and self.explorer.rng.random() < self.explorer.schedule.value:
-            return int(self.explorer.random_action())
+        if explore and (action := self.explorer.explore()) is not None:
+            return action
         return int(np.argmax(self.q_values(obs)))
 
     def update(self, batch: Batch) -> dict[str, float]:
@@ -130,7 +131,7 @@ class DQNAgent(Agent):
         return td_loss(q, y, self.cfg.loss)
 
     def episode_start(self) -> None:
-        """Nothing to restart: epsilon-greedy keeps no per-episode state."""
+        self.explorer.end_hold()
 
     @property
     def exploration_value(self) -> float:

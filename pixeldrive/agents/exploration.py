@@ -150,7 +150,12 @@ def brake_weights(levels: tuple[int, int, int], random_brake: float) -> np.ndarr
 class EpsilonGreedy:
     """With probability epsilon a random action (the greedy one included), else the greedy
     action. Random actions are uniform, or drawn from `weights` (one probability per action).
-    Works on one action or on an array of them (vectorized envs)."""
+    `select` works on one action or on an array of them (vectorized envs).
+
+    With `hold` (ε-z-greedy, Dabney et al. 2021), `explore()` keeps each random action for n
+    steps, n drawn from a zeta distribution of exponent `hold` and capped at `max_hold`: one
+    step of random braking barely slows a car, a second of it does.
+    """
 
     def __init__(
         self,
@@ -158,7 +163,15 @@ class EpsilonGreedy:
         schedule: EpsilonSchedule,
         rng: np.random.Generator | int | None = None,
         weights: ArrayLike | None = None,
+        hold: float | None = None,
+        max_hold: int = 100,
     ) -> None:
+        if hold is not None and not hold > 1.0:
+            raise ValueError(f"hold is a zeta exponent, above 1; got {hold}")
+        if max_hold < 1:
+            raise ValueError(f"max_hold must be at least 1, got {max_hold}")
+        self.hold, self.max_hold = hold, int(max_hold)
+        self._held, self._left = 0, 0
         if n_actions < 1:
             raise ValueError(f"n_actions must be at least 1, got {n_actions}")
         if schedule.epsilon > 1.0:
@@ -182,6 +195,23 @@ class EpsilonGreedy:
         chosen = np.where(explore, random_action, greedy)
         return int(chosen) if chosen.ndim == 0 else chosen
 
+    def explore(self) -> int | None:
+        """This step's exploring action for one env, or None where the greedy one is due."""
+        if self._left > 0:
+            self._left -= 1
+            return self._held
+        if self.rng.random() >= self.schedule.value:
+            return None
+        action = int(self.random_action())
+        if self.hold is not None:
+            self._held = action
+            self._left = min(int(self.rng.zipf(self.hold)), self.max_hold) - 1
+        return action
+
+    def end_hold(self) -> None:
+        """A new episode: no random action carries over."""
+        self._left = 0
+
     def random_action(self, shape: tuple[int, ...] = ()) -> np.ndarray:
         """Random actions of `shape`, uniform or under `weights`."""
         if self.cumulative is None:
@@ -190,11 +220,13 @@ class EpsilonGreedy:
         return np.minimum(np.searchsorted(self.cumulative, u, side="right"), self.n_actions - 1)
 
     def state_dict(self) -> dict[str, Any]:
-        return {"schedule": self.schedule.state_dict(), "rng": self.rng.bit_generator.state}
+        return {"schedule": self.schedule.state_dict(), "rng": self.rng.bit_generator.state,
+                "held": self._held, "left": self._left}
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         self.schedule.load_state_dict(state["schedule"])
         self.rng.bit_generator.state = dict(state["rng"])
+        self._held, self._left = int(state.get("held", 0)), int(state.get("left", 0))
 
 
 class ActionNoise(Protocol):

@@ -334,3 +334,52 @@ def test_random_brake_sampling_makes_sample_brake_at_its_rate():
     assert (grid.table[drawn][:, 2] > 0).mean() == pytest.approx(0.1, abs=0.01)
     with pytest.raises(ValueError, match="not Discrete"):
         RandomBrakeSampling(DiscretizeControls(_GridEnv(), 5, 3, 3), (13, 9, 9), 0.1)
+
+
+def run_lengths(actions) -> list[int]:
+    runs, n = [], 1
+    for a, b in zip(actions, actions[1:], strict=False):
+        if a == b:
+            n += 1
+        else:
+            runs.append(n)
+            n = 1
+    return runs + [n]
+
+
+def test_random_hold_keeps_random_actions_for_zeta_drawn_runs():
+    always = EpsilonSchedule(epsilon=1.0, method="none")
+    # a million actions, so two runs in a row almost never draw the same one
+    plain = EpsilonGreedy(10**6, always, rng=0)
+    assert np.mean(run_lengths([plain.explore() for _ in range(5000)])) < 1.001
+    held = EpsilonGreedy(10**6, always, rng=0, hold=2.0, max_hold=8)
+    runs = run_lengths([held.explore() for _ in range(20_000)])
+    assert max(runs) == 8
+    # zeta(2) capped at 8: P(1) = 1/(1·ζ(2)) ≈ 0.61, mean ≈ 1.65
+    assert np.mean(np.array(runs) == 1) == pytest.approx(0.61, abs=0.03)
+    assert np.mean(runs) == pytest.approx(sum(1 / k for k in range(1, 8)) / 1.6449
+                                          + 8 * (1 - sum(1 / k**2 for k in range(1, 8)) / 1.6449),
+                                          rel=0.05)
+    never = EpsilonGreedy(10, EpsilonSchedule(epsilon=0.0, method="none"), rng=0, hold=2.0)
+    assert all(never.explore() is None for _ in range(100))
+
+
+def test_a_hold_ends_with_the_episode_and_survives_a_resume():
+    always = EpsilonSchedule(epsilon=1.0, method="none")
+    a = EpsilonGreedy(1053, always, rng=3, hold=1.2, max_hold=50)
+    first = a.explore()
+    while a._left == 0:  # find a draw that holds
+        first = a.explore()
+    b = EpsilonGreedy(1053, EpsilonSchedule(epsilon=1.0, method="none"), rng=99, hold=1.2,
+                      max_hold=50)
+    b.load_state_dict(json.loads(json.dumps(a.state_dict())))
+    assert b.explore() == a.explore() == first
+    assert [b.explore() for _ in range(30)] == [a.explore() for _ in range(30)]
+    a.end_hold()
+    assert a._left == 0
+
+
+@pytest.mark.parametrize("kwargs", [dict(hold=1.0), dict(hold=2.0, max_hold=0)])
+def test_random_hold_refuses_bad_settings(kwargs):
+    with pytest.raises(ValueError, match="hold"):
+        EpsilonGreedy(5, EpsilonSchedule(epsilon=1.0), rng=0, **kwargs)

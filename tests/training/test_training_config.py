@@ -78,6 +78,8 @@ BAD_OVERRIDES = [
     ("td3", {"strategy.random_brake": 0.1}, "strategy.random_brake"),
     ("d3qn", {"strategy.random_brake": 0.1, "env.discrete.brake": 1}, "strategy.random_brake"),
     ("d3qn", {"strategy.random_brake": 1.2}, "strategy.random_brake"),
+    ("ddpg", {"strategy.random_hold": 2.0}, "strategy.random_hold"),
+    ("d3qn", {"strategy.random_hold": 1.0}, "strategy.random_hold"),
     ("dqn", {"env.track_seeds": "9-3"}, "env.track_seeds"),
     ("dqn", {"env.eval_track_seeds": "10-x"}, "env.eval_track_seeds"),
     ("dqn", {"env.track_seeds": ""}, "env.track_seeds"),
