@@ -51,7 +51,7 @@ from pixeldrive.envs.factory import make_env
 from pixeldrive.envs.wrappers import RandomBrakeSampling
 from pixeldrive.evaluate import evaluate
 from pixeldrive.report import read_jsonl
-from pixeldrive.train import Trainer
+from pixeldrive.train import Trainer, load_run_config
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from learning_report import machine, plot, show, summary, table  # noqa: E402
@@ -147,7 +147,8 @@ def run_ours(name: str, seed: int, args, run_dir: Path, record) -> list[dict]:
         except CheckpointError:  # killed before its first checkpoint: start it again
             shutil.rmtree(run_dir)
     if steps is not None:
-        saved = yaml.safe_load((run_dir / "config.yaml").read_text())
+        # through today's defaults, so a field added since the run started does not count
+        saved = load_run_config(run_dir).model_dump(mode="json")
         if any(saved.get(k) != v for k, v in cfg.model_dump(mode="json").items()
                if k not in ("total_steps", "device", "num_threads")):
             raise SystemExit(f"{run_dir} holds a run of another config; use another --keep")
