@@ -1,4 +1,5 @@
-"""The shipped agent (`--checkpoint pretrained`) loads without the run it came from and drives."""
+"""The shipped agents (`--checkpoint pretrained`, made by imitation, and
+`pretrained/d3qn-scratch`, learned from scratch) load without the runs they came from and drive."""
 
 import json
 
@@ -8,20 +9,25 @@ from pixeldrive.cli import main
 from pixeldrive.policy import load_agent, resolve
 
 
-def test_the_shipped_agent_is_small_and_says_what_it_is():
-    ckpt = resolve("pretrained")
+SHIPPED = [("pretrained", "td3"), ("pretrained/d3qn-scratch", "d3qn")]
+
+
+@pytest.mark.parametrize(("name", "algorithm"), SHIPPED)
+def test_the_shipped_agent_is_small_and_says_what_it_is(name, algorithm):
+    ckpt = resolve(name)
     size = sum(f.stat().st_size for f in ckpt.iterdir())
     assert size <= 20 * 2**20
-    cfg, agent, _ = load_agent("pretrained")
-    assert cfg.algorithm == "td3" and cfg.env.size == 128 and cfg.env.stack == 4
+    cfg, agent, _ = load_agent(name)
+    assert cfg.algorithm == algorithm and cfg.env.size == 128 and cfg.env.stack == 4
     shipped = json.loads((ckpt.parent / "eval.json").read_text())
     assert shipped["episodes"] == 20 and shipped["lap_completion_rate"] >= 0.9
 
 
 @pytest.mark.timeout(300)
-def test_the_shipped_agent_laps_held_out_tracks(capsys):
+@pytest.mark.parametrize("name", [name for name, _ in SHIPPED])
+def test_the_shipped_agent_laps_held_out_tracks(name, capsys):
     capsys.readouterr()
-    assert main(["eval", "--checkpoint", "pretrained", "--track-seeds", "1000,1005,1010",
+    assert main(["eval", "--checkpoint", name, "--track-seeds", "1000,1005,1010",
                  "--json"]) == 0
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert result["episodes"] == 3
