@@ -8,7 +8,6 @@ import pytest
 from pixeldrive.cli import main
 from pixeldrive.policy import load_agent, resolve
 
-
 SHIPPED = [("pretrained", "td3"), ("pretrained/d3qn-scratch", "d3qn")]
 
 
