@@ -136,10 +136,14 @@ class ActorHead(nn.Module):
         pedals = torch.sigmoid(raw[:, ACCEL : BRAKE + 1])
         return torch.cat([steer, pedals], dim=1)
 
-    def forward(self, features: torch.Tensor) -> torch.Tensor:
+    def raw(self, features: torch.Tensor) -> torch.Tensor:
+        """The outputs before squashing, ``(B, 3)``: what a saturation penalty acts on."""
         check_batch_vectors("ActorHead", features, self.in_features, what="features")
         check_batch_norm_batch("ActorHead", self, features, self.batch_norm)
-        return self.squash(self.out(self.body(features)))
+        return self.out(self.body(features))
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        return self.squash(self.raw(features))
 
 
 class CriticHead(nn.Module):

@@ -79,6 +79,10 @@ class Actor(nn.Module):
             features = features.detach()
         return self.head(features)
 
+    def raw_from_features(self, features: torch.Tensor) -> torch.Tensor:
+        """The head's pre-squash outputs ``(B, 3)``; ``ActorHead.squash`` turns them into actions."""
+        return self.head.raw(features)
+
     def forward(self, obs: torch.Tensor, detach_features: bool = False) -> torch.Tensor:
         return self.head(self.encode(obs, detach_features))
 

@@ -161,6 +161,10 @@ class StrategyConfig(_Strict):
     # epsilon_greedy: hold each random action for n ~ zeta(random_hold) steps (ε-z-greedy)
     random_hold: float | None = Field(None, gt=1.0, le=10.0)
     random_hold_max: int = Field(100, ge=1)
+    # ddpg/td3: until the first update, act with uniform random controls instead of the
+    # policy plus noise (with random_brake: brake pressed that often, else released), so
+    # the critic has seen every steering angle before the actor follows its gradients
+    random_start: bool = False
 
     @model_validator(mode="after")
     def _consistent(self) -> StrategyConfig:
@@ -232,6 +236,10 @@ class TrainConfig(_Strict):
     clip_grad_norm: float | None = Field(10.0, gt=0.0)
     target_score: float | None = None  # stop when the 100-episode mean return reaches it
     td3: TD3Config = Field(default_factory=TD3Config)
+    # ddpg/td3: adds w·mean(relu(|u| − 3)²) over the actor's pre-squash outputs u to its loss,
+    # so the policy cannot drift deep into tanh/sigmoid saturation, where no gradient of Q
+    # reaches it any more and it stays at full lock or a pedal's end
+    saturation_penalty: float = Field(0.0, ge=0.0)
     demonstrations: DemonstrationConfig | None = None
     seed: int = 0
     device: str = "cpu"
@@ -262,6 +270,11 @@ class TrainConfig(_Strict):
                 fail("strategy.random_brake", "env.discrete has one brake level; nothing to weigh")
             if self.actor_optimizer or self.critic_optimizer:
                 fail("actor_optimizer", f"{self.algorithm} takes `optimizer`, not actor/critic ones")
+            if self.strategy.random_start:
+                fail("strategy.random_start", f"{self.algorithm}'s epsilon-greedy already acts "
+                     "at random at the start (epsilon 1)")
+            if self.saturation_penalty:
+                fail("saturation_penalty", f"{self.algorithm} has no actor to saturate")
             if self.algorithm == "d3qn" and not self.network.dueling:
                 fail("network.dueling", "d3qn is the dueling double DQN: dueling must be true")
             if self.target_update_interval is None and self.soft_target_update_rate is None:
@@ -274,9 +287,10 @@ class TrainConfig(_Strict):
                      "needs ornstein_uhlenbeck or gaussian")
             if self.optimizer is not None:
                 fail("optimizer", f"{self.algorithm} takes actor_optimizer and critic_optimizer")
-            if self.strategy.random_brake is not None:
-                fail("strategy.random_brake", "weighs epsilon-greedy's random actions; for "
-                     f"{self.algorithm} set the brake noise's mu instead")
+            if self.strategy.random_brake is not None and not self.strategy.random_start:
+                fail("strategy.random_brake", "weighs random actions: for "
+                     f"{self.algorithm} those of strategy.random_start (set it true), or set "
+                     "the brake noise's mu instead")
             if self.strategy.random_hold is not None:
                 fail("strategy.random_hold", "holds epsilon-greedy's random actions; "
                      f"{self.algorithm}'s OU noise is already correlated in time")

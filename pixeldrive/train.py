@@ -298,6 +298,8 @@ class Trainer:
             if cfg.eval_interval else None
         session_start = self._session_start = time.perf_counter()
         self._wall_at_start, steps_at_start = c.wall_time, c.steps
+        # continuous agents only (the config says so); a resumed run has updates and acts on
+        random_start = cfg.strategy.random_start and not cfg.discrete
         with StopFlag() as stop:
             try:
                 while self._done() is None and not stop.requested:
@@ -306,7 +308,8 @@ class Trainer:
                     ep_return, ep_steps, ep_start = 0.0, 0, c.steps
                     done = False
                     while not done:
-                        action = agent.act(obs, explore=True)
+                        action = (agent.random_action() if random_start and c.updates == 0
+                                  else agent.act(obs, explore=True))
                         next_obs, reward, term, trunc, info = self.env.step(action)
                         ep_steps += 1
                         trunc = trunc or ep_steps >= cfg.num_max_steps

@@ -16,6 +16,7 @@ import torch
 from torch import nn
 
 from models import build_actor_critic
+from models.heads import ActorHead
 
 from ..config import TrainConfig
 from .base import (
@@ -38,6 +39,15 @@ from .replay import Batch
 
 ACTION_LOW = np.array([-1.0, 0.0, 0.0], np.float32)
 ACTION_HIGH = np.array([1.0, 1.0, 1.0], np.float32)
+
+
+# tanh(3) = 0.995 and sigmoid(-3) = 0.047: past this the squashing passes almost no gradient
+SATURATION_AT = 3.0
+
+
+def saturation(raw: torch.Tensor, at: float = SATURATION_AT) -> torch.Tensor:
+    """mean(relu(|raw| − at)²): zero inside the squashing's working range, growing past it."""
+    return torch.relu(raw.abs() - at).pow(2).mean()
 
 
 class DDPGAgent(Agent):
@@ -106,6 +116,16 @@ class DDPGAgent(Agent):
     def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
         a = self.policy(obs)
         return self.explorer.select(a) if explore else a.astype(np.float32)
+
+    def random_action(self) -> np.ndarray:
+        """Uniform controls; with `strategy.random_brake` P the brake is pressed (uniformly)
+        with probability P and released otherwise: uniform brakes stop a car that uniform
+        throttle drives, and a critic that only sees a standing car learns nothing."""
+        a = self.rng.uniform(ACTION_LOW, ACTION_HIGH).astype(np.float32)
+        p = self.cfg.strategy.random_brake
+        if p is not None and self.rng.random() >= p:
+            a[2] = 0.0
+        return a
 
     def episode_start(self) -> None:
         self.explorer.reset()
@@ -188,7 +208,8 @@ class DDPGAgent(Agent):
                 if isinstance(critic_f, torch.Tensor)
                 else tuple(x.detach() for x in critic_f)
             )
-        a = ac.actor.act_from_features(actor_f)
+        raw = ac.actor.raw_from_features(actor_f)
+        a = ActorHead.squash(raw)
         q = self._actor_q(f_c, a)
         if self.bc_batches is None or not self.bc_weight:
             loss = -q.mean()
@@ -202,6 +223,8 @@ class DDPGAgent(Agent):
             # like the Q term, never through a shared encoder (the actor optimizer leaves it out)
             bc = nn.functional.mse_loss(ac.actor(d_obs, detach_features=ac.shares_encoder), d_act)
             loss = -q.mean() / q.abs().mean().detach().clamp_min(1e-6) + self.bc_weight * bc
+        if self.cfg.saturation_penalty:
+            loss = loss + self.cfg.saturation_penalty * saturation(raw)
         clip_and_step(loss, self.actor_optimizer, ac.actor_parameters(), self.cfg.clip_grad_norm)
         return loss.item()
 
