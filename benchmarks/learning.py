@@ -63,7 +63,7 @@ CURVE = ("steps", "train_wall_s", "updates", *METRICS, "eval_wall_s")
 BN = {"network.batch_norm": True, "critic.batch_norm": True}
 OU = {"strategy.method": "ornstein_uhlenbeck", "strategy.theta": [0.6, 1.0, 1.0],
       "strategy.mu": [0.0, 0.5, -0.1], "strategy.sigma": [0.3, 0.1, 0.05]}  # configs/ddpg.yaml
-GAUSSIAN = {"strategy.method": "gaussian", "strategy.sigma": [0.2, 0.2, 0.1]}  # configs/td3.yaml
+GAUSSIAN = {"strategy.method": "gaussian", "strategy.sigma": [0.6, 0.3, 0.05]}  # configs/td3.yaml
 ENTRIES: dict[str, tuple[str, dict[str, Any], str]] = {  # name: (preset, overrides, what)
     "dqn": ("dqn", {}, "DQN over 1053 discrete controls, pixels"),
     "ddqn": ("ddqn", {}, "double DQN, pixels"),

@@ -11,6 +11,10 @@ env:
   action_repeat: 5
   reward: torcs
   start: random
+  # training env only (evaluation keeps 20 / 20): leaving the road costs little next to the
+  # speed reward it cut short, standing until "stuck" costs more than either
+  offroad_penalty: 5.0
+  stuck_penalty: 60.0
 network:                 # the actor (and the shared encoder)
   width: 1.0
   features: 512
@@ -41,9 +45,12 @@ strategy:
   epsilon_decay: 0.000005
   epsilon_decay_per_step: true
   min_epsilon: 0.1
-  sigma: [0.2, 0.2, 0.1]
+  sigma: [0.6, 0.3, 0.05]   # wide on steer, so the critic sees every angle the actor may try
+  random_start: true        # uniform controls until the first update...
+  random_brake: 0.1         # ...with the brake pressed one time in ten
 actor_optimizer: {optimizer: adam, learning_rate: 0.0003}
 critic_optimizer: {optimizer: adam, learning_rate: 0.0003}
 loss: mse
 clip_grad_norm: 10.0
 td3: {policy_noise: 0.2, noise_clip: 0.5, policy_delay: 2}
+saturation_penalty: 1.0     # keeps the actor out of tanh/sigmoid saturation (full lock)
