@@ -298,8 +298,10 @@ class Trainer:
             if cfg.eval_interval else None
         session_start = self._session_start = time.perf_counter()
         self._wall_at_start, steps_at_start = c.wall_time, c.steps
-        # continuous agents only (the config says so); a resumed run has updates and acts on
-        random_start = cfg.strategy.random_start and not cfg.discrete
+        # (DDPG/TD3 only: the config refuses it elsewhere) until the first update, unless the
+        # policy was pretrained on demonstrations; a resumed run has updates and acts on
+        d = cfg.demonstrations
+        random_start = cfg.strategy.random_start and not (d and d.pretrain_updates)
         with StopFlag() as stop:
             try:
                 while self._done() is None and not stop.requested:

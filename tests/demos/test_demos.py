@@ -132,6 +132,21 @@ def test_cloning_continues_during_rl_with_bc_weight(expert_dataset, tmp_path):
     assert resumed.agent.bc_batches is not None and resumed.agent.bc_weight == 2.5
 
 
+def test_a_pretrained_actor_acts_from_the_first_step_despite_random_start(expert_dataset,
+                                                                          tmp_path):
+    demos = {"dataset": str(expert_dataset), "pretrain_updates": 10, "pretrain_td": False}
+    cfg = load_config("td3", {**SMALL, "demonstrations": demos, "total_steps": 40,
+                              "start_training_at": 30, "training_interval": 1,
+                              "evaluation_samples": 0, "eval_interval": 0})
+    assert cfg.strategy.random_start  # the preset's
+    trainer = Trainer(cfg, tmp_path / "run")
+    explored = []
+    act = trainer.agent.act
+    trainer.agent.act = lambda obs, explore: explored.append(explore) or act(obs, explore)
+    trainer.train()
+    assert explored.count(True) == 40  # the cloned policy, never random controls
+
+
 def test_bc_weight_is_refused_for_the_dqn_family(expert_dataset):
     from pixeldrive.config import ConfigError
 
