@@ -44,6 +44,13 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
+def _default_file_mode() -> int:
+    """What `open()` would give a new file under the current umask."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def atomic_write_text(path: Path, text: str) -> None:
     """Write `text` to `path` through a temporary file and a rename."""
     path = Path(path)
@@ -111,7 +118,11 @@ def save_checkpoint(directory: Path, name: str, modules: dict[str, nn.Module],
                  "aliases": aliases, "optimizers": opt_meta}
     with open(tmp / "meta.json", "w") as f:
         json.dump(full_meta, f, indent=1)
+    mode = _default_file_mode()
     for child in tmp.iterdir():
+        # safetensors creates its files 0600: a checkpoint to ship or share should be
+        # readable as any file written here would be
+        os.chmod(child, mode)
         with open(child, "rb") as f:
             os.fsync(f.fileno())
     # Replacing a checkpoint of the same name: the old one steps aside (where

@@ -4,7 +4,9 @@ unpickles; weights that do not fit, or a damaged file, give a `CheckpointError` 
 from __future__ import annotations
 
 import json
+import os
 import pickle
+import stat
 import struct
 from pathlib import Path
 
@@ -159,6 +161,13 @@ def _refuse(*args, **kwargs):
     raise AssertionError("a checkpoint was unpickled")
 
 
+class _RefusingUnpickler(pickle.Unpickler):
+    """Stays a class: modules torch imports lazily subclass `pickle.Unpickler`."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        _refuse()
+
+
 def _safetensors_header(path: Path) -> dict:
     data = path.read_bytes()
     (n,) = struct.unpack("<Q", data[:8])
@@ -168,9 +177,9 @@ def _safetensors_header(path: Path) -> dict:
 @pytest.mark.parametrize("algorithm", ["d3qn", "td3"])
 def test_checkpoints_are_safetensors_and_json_and_load_without_unpickling(
         run_dir: Path, monkeypatch: pytest.MonkeyPatch, algorithm: str) -> None:
-    for target, name in ((torch, "load"), (pickle, "load"), (pickle, "loads"),
-                         (pickle, "Unpickler")):
+    for target, name in ((torch, "load"), (pickle, "load"), (pickle, "loads")):
         monkeypatch.setattr(target, name, _refuse)
+    monkeypatch.setattr(pickle, "Unpickler", _RefusingUnpickler)
     short_run(run_dir, algorithm)
     resume(run_dir, 100).train()  # restores weights, optimizers and RNG states
     _, agent, ckpt = load_agent(str(run_dir))
@@ -279,3 +288,15 @@ def test_saving_again_at_the_same_step_replaces_the_checkpoint(run_dir: Path) ->
     assert resolve_checkpoint(run_dir) == previous
     assert read_meta(previous)["saved_at"] > saved_at
     fully_loads(previous)
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077])
+def test_checkpoint_files_get_the_mode_the_umask_gives(tmp_path: Path, umask: int) -> None:
+    previous = os.umask(umask)
+    try:
+        ckpt = checkpoint.save_checkpoint(tmp_path, "step-000000001",
+                                          {"net": torch.nn.Linear(2, 2)}, {}, {})
+    finally:
+        os.umask(previous)
+    for name in CHECKPOINT_FILES:
+        assert stat.S_IMODE((ckpt / name).stat().st_mode) == 0o666 & ~umask, name
