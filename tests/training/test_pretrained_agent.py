@@ -1,5 +1,5 @@
 """The shipped agents (`--checkpoint pretrained`, made by imitation, and
-`pretrained/d3qn-scratch`, learned from scratch) load without the runs they came from and drive."""
+`pretrained/d3qn-scratch` and `pretrained/td3-scratch`, learned from scratch) load without the runs they came from and drive."""
 
 import json
 
@@ -8,7 +8,8 @@ import pytest
 from pixeldrive.cli import main
 from pixeldrive.policy import load_agent, resolve
 
-SHIPPED = [("pretrained", "td3"), ("pretrained/d3qn-scratch", "d3qn")]
+SHIPPED = [("pretrained", "td3"), ("pretrained/d3qn-scratch", "d3qn"),
+           ("pretrained/td3-scratch", "td3")]
 
 
 @pytest.mark.parametrize(("name", "algorithm"), SHIPPED)
