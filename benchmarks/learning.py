@@ -14,7 +14,9 @@ steps) transitions (`optimize_memory_usage`: about 6.5 GB at 100k), learning fro
 budget on, batch 32, one gradient step per 4 env steps, target copy every 1000 env steps,
 epsilon 1 -> 0.01 over the first 10 %, Adam 1e-4, grad norm 10. TD3 keeps SB3's defaults
 (Adam 1e-3, tau 0.005, policy delay 2, target noise 0.2 clipped at 0.5) with rl-zoo's
-Gaussian action noise of 0.1, and the same replay, batch and train_freq.
+Gaussian action noise of 0.1, and the same replay, batch and train_freq;
+`--sb3-set sb3-td3:action_noise_sigma=[0.6,0.6,0.1]` gives it the td3 preset's noise (SB3's
+scale is [-1, 1] for every control).
 
 `--set strategy.random_brake=P` also reaches SB3's DQN: its env's `action_space.sample()`,
 which SB3 explores with, then brakes at the same rate as our epsilon-greedy's random actions.
@@ -182,10 +184,21 @@ def sb3_kwargs(name: str, args: argparse.Namespace) -> dict[str, Any]:
     return kw
 
 
+def sb3_action_noise(sigma: float | list[float]):
+    """SB3's Gaussian action noise: one sigma, or three (steer, accel, brake), in SB3's
+    [-1, 1] action scale (twice ours for accel and brake)."""
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    values = np.atleast_1d(np.asarray(sigma, dtype=float))
+    if values.shape not in ((1,), (3,)) or (values < 0).any():
+        raise SystemExit(f"action_noise_sigma: expected one value or three (steer, accel, "
+                         f"brake), each >= 0; got {sigma!r}")
+    return NormalActionNoise(np.zeros(3), np.broadcast_to(values, (3,)).copy())
+
+
 def run_sb3(name: str, seed: int, args, run_dir: Path, record) -> list[dict]:
     import stable_baselines3
     from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.noise import NormalActionNoise
 
     algo, preset, _ = SB3_ENTRIES[name]
     cfg = train_config(preset, args, seed, parse_sets(args.set, name))
@@ -223,8 +236,7 @@ def run_sb3(name: str, seed: int, args, run_dir: Path, record) -> list[dict]:
     else:
         built = {k: v for k, v in kw.items() if k != "action_noise_sigma"}
         if "action_noise_sigma" in kw:
-            built["action_noise"] = NormalActionNoise(np.zeros(3),
-                                                      kw["action_noise_sigma"] * np.ones(3))
+            built["action_noise"] = sb3_action_noise(kw["action_noise_sigma"])
         model = cls("CnnPolicy", env, seed=seed, device=args.device, verbose=0, **built)
     # as the Trainer after a resume: no updates until the empty replay holds learning_starts
     refill, sb3_train = (kw["learning_starts"] if state else 0), model.train

@@ -80,3 +80,12 @@ def test_tiny_budget_records_curves_and_resumes(tmp_path: Path, capsys) -> None:
         assert curve[0] == result["entries"][name]["seeds"]["0"]["curve"][0], name
         assert curve[1]["train_wall_s"] > curve[0]["train_wall_s"], name
         assert curve[1]["updates"] >= curve[0]["updates"], name
+
+
+def test_sb3_action_noise_takes_one_sigma_or_one_per_control() -> None:
+    bench = load_script()
+    assert list(bench.sb3_action_noise(0.1)._sigma) == [0.1, 0.1, 0.1]
+    assert list(bench.sb3_action_noise([0.6, 0.6, 0.1])._sigma) == [0.6, 0.6, 0.1]
+    for bad in ([0.6, 0.1], -0.1):
+        with pytest.raises(SystemExit, match="action_noise_sigma"):
+            bench.sb3_action_noise(bad)
