@@ -64,13 +64,12 @@ METRICS = ("lap_completion_rate", "mean_progress", "mean_speed", "off_track_rate
 CURVE = ("steps", "train_wall_s", "updates", *METRICS, "eval_wall_s")
 BN = {"network.batch_norm": True, "critic.batch_norm": True}
 OU = {"strategy.method": "ornstein_uhlenbeck", "strategy.theta": [0.6, 1.0, 1.0],
-      "strategy.mu": [0.0, 0.5, -0.1], "strategy.sigma": [0.3, 0.1, 0.05]}  # configs/ddpg.yaml
-GAUSSIAN = {"strategy.method": "gaussian", "strategy.sigma": [0.6, 0.3, 0.05]}  # configs/td3.yaml
+      "strategy.mu": [0.0, 0.5, -0.1], "strategy.sigma": [0.3, 0.1, 0.05]}  # configs/ddpg-state.yaml
 ENTRIES: dict[str, tuple[str, dict[str, Any], str]] = {  # name: (preset, overrides, what)
     "dqn": ("dqn", {}, "DQN over 1053 discrete controls, pixels"),
     "ddqn": ("ddqn", {}, "double DQN, pixels"),
     "d3qn": ("d3qn", {}, "dueling double DQN, pixels"),
-    "ddpg": ("ddpg", {}, "DDPG, pixels, OU noise"),
+    "ddpg": ("ddpg", {}, "DDPG, pixels, Gaussian noise"),
     "td3": ("td3", {}, "TD3, pixels, Gaussian noise"),
     "ddpg-state": ("ddpg-state", {}, "DDPG on the low-dim TORCS-like state (the baseline)"),
     "ddpg-bn": ("ddpg", BN, "DDPG with batch norm in actor and critic"),
@@ -79,7 +78,7 @@ ENTRIES: dict[str, tuple[str, dict[str, Any], str]] = {  # name: (preset, overri
     "dqn-combined": ("dqn", {"replay_memory.mode": "combined"}, "DQN, combined replay"),
     "ddpg-combined": ("ddpg", {"replay_memory.mode": "combined"}, "DDPG, combined replay"),
     "td3-combined": ("td3", {"replay_memory.mode": "combined"}, "TD3, combined replay"),
-    "ddpg-gaussian": ("ddpg", GAUSSIAN, "DDPG with TD3's Gaussian noise"),
+    "ddpg-ou": ("ddpg", OU, "DDPG with the seeds' OU noise"),
     "td3-ou": ("td3", OU, "TD3 with DDPG's OU noise"),
     # learning from demonstrations (--demos): pretrained on them, the replay seeded with them;
     # the demonstrated steps are reported beside the env steps
@@ -88,7 +87,7 @@ ENTRIES: dict[str, tuple[str, dict[str, Any], str]] = {  # name: (preset, overri
 }
 SB3_ENTRIES = {"sb3-dqn": ("DQN", "dqn", "stable-baselines3 DQN('CnnPolicy'), 1053 controls"),
                "sb3-td3": ("TD3", "td3", "stable-baselines3 TD3('CnnPolicy')")}
-HEADLINE = "dqn,d3qn,td3,ddpg-state,sb3-dqn,sb3-td3"
+HEADLINE = "dqn,d3qn,ddpg,td3,ddpg-state,sb3-dqn,sb3-td3"
 
 
 def parse_sets(items: list[str], entry: str) -> dict[str, Any]:

@@ -1,4 +1,5 @@
-# DDPG from 4x128x128 pixels: tanh steer, sigmoid accel and brake; OU exploration noise.
+# DDPG from 4x128x128 pixels: tanh steer, sigmoid accel and brake; the td3 preset's start and
+# Gaussian noise (the seeds' OU noise with the old start left the actor standing still).
 algorithm: ddpg
 env:
   source: sim
@@ -11,6 +12,9 @@ env:
   action_repeat: 5
   reward: torcs
   start: random
+  # training env only (evaluation keeps 20 / 20), as in td3.yaml
+  offroad_penalty: 5.0
+  stuck_penalty: 60.0
 network:                 # the actor (and the shared encoder)
   width: 1.0
   features: 512
@@ -35,16 +39,17 @@ replay_memory:
   memory_size: 100000
   sample_size: 32
 strategy:
-  method: ornstein_uhlenbeck
+  method: gaussian
   epsilon: 1.0
   epsilon_decay_method: linear
   epsilon_decay: 0.000005       # per step: noise scale 1.0 -> 0.5 over 100k steps
   epsilon_decay_per_step: true
   min_epsilon: 0.1
-  theta: [0.6, 1.0, 1.0]
-  mu: [0.0, 0.5, -0.1]
-  sigma: [0.3, 0.1, 0.05]
+  sigma: [0.6, 0.3, 0.05]   # wide on steer, so the critic sees every angle the actor may try
+  random_start: true        # uniform controls until the first update...
+  random_brake: 0.1         # ...with the brake pressed one time in ten
 actor_optimizer: {optimizer: adam, learning_rate: 0.0001}
 critic_optimizer: {optimizer: adam, learning_rate: 0.001}
 loss: mse
 clip_grad_norm: 10.0
+saturation_penalty: 1.0     # keeps the actor out of tanh/sigmoid saturation (full lock)

@@ -75,7 +75,8 @@ BAD_OVERRIDES = [
     ("dqn", {"replay_memory.sample_size": 200, "replay_memory.memory_size": 100},
      "replay_memory.sample_size"),
     ("ddpg-state", {"replay_memory.random_shift": 4}, "replay_memory.random_shift"),
-    ("ddpg", {"strategy.random_brake": 0.1}, "strategy.random_brake"),
+    ("ddpg", {"strategy.random_brake": 0.1, "strategy.random_start": False},
+     "strategy.random_brake"),
     ("td3", {"strategy.random_brake": 0.1, "strategy.random_start": False}, "strategy.random_brake"),
     ("dqn", {"strategy.random_start": True}, "strategy.random_start"),
     ("d3qn", {"saturation_penalty": 1.0}, "saturation_penalty"),
@@ -255,10 +256,10 @@ def test_values_that_would_fail_later_are_refused_up_front(override, field):
 
 def test_ou_parameters_are_checked_where_they_are_written():
     with pytest.raises(ConfigError) as exc:
-        load_config("ddpg", {"strategy.theta": [3.0, 1.0, 1.0]})
+        load_config("ddpg-state", {"strategy.theta": [3.0, 1.0, 1.0]})
     assert exc.value.field == "strategy.theta"
     with pytest.raises(ConfigError) as exc:
-        load_config("ddpg", {"strategy.sigma": -0.1})
+        load_config("ddpg-state", {"strategy.sigma": -0.1})
     assert exc.value.field == "strategy.sigma"
 
 
