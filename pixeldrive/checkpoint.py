@@ -140,19 +140,36 @@ def save_checkpoint(directory: Path, name: str, modules: dict[str, nn.Module],
     return final
 
 
+def mark_best(directory: Path, name: str) -> None:
+    """Point `best` in the checkpoints folder at checkpoint `name` (atomically)."""
+    atomic_write_text(Path(directory) / "best", name + "\n")
+
+
+def _follow(pointer: Path) -> Path:
+    name = pointer.read_text().strip()
+    for target in (pointer.parent / name, pointer.parent / f"{REPLACED_PREFIX}{name}"):
+        if (target / "meta.json").exists():
+            return target
+    raise CheckpointError(f"{pointer} names {name}, which is missing or incomplete")
+
+
 def resolve_checkpoint(path: str | os.PathLike) -> Path:
-    """A checkpoint folder from itself, a checkpoints folder (its `latest`), or a run folder."""
+    """A checkpoint folder from itself, a checkpoints folder (its `latest`), or a run folder;
+    `RUN/best` (or `RUN/checkpoints/best`) is the checkpoint of the run's best evaluation."""
     p = Path(path)
     if (p / "meta.json").exists():
         return p
+    if p.name in ("best", "latest"):
+        for pointer in (p, p.parent / "checkpoints" / p.name):
+            if pointer.is_file():
+                return _follow(pointer)
+        if p.name == "best" and ((p.parent / "checkpoints").is_dir()
+                                 or (p.parent / "config.yaml").is_file()):
+            raise CheckpointError(f"{p.parent} has no best checkpoint yet: it is marked at "
+                                  "the first evaluation during training (eval_interval)")
     for base in (p, p / "checkpoints"):
-        latest = base / "latest"
-        if latest.exists():
-            name = latest.read_text().strip()
-            for target in (base / name, base / f"{REPLACED_PREFIX}{name}"):
-                if (target / "meta.json").exists():
-                    return target
-            raise CheckpointError(f"{latest} names {name}, which is missing or incomplete")
+        if (base / "latest").is_file():
+            return _follow(base / "latest")
     if not p.exists():
         raise CheckpointError(f"checkpoint {p} does not exist")
     raise CheckpointError(f"{p} is not a checkpoint (no meta.json) nor a run folder with "

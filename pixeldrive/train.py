@@ -4,7 +4,9 @@
         config.yaml           the resolved config (every field)
         episodes.jsonl        one line per episode
         evals.jsonl           one line per evaluation on the held-out tracks
-        checkpoints/          step-XXXXXXXXX folders and `latest` (see pixeldrive.checkpoint)
+        checkpoints/          step-XXXXXXXXX folders, `latest` (see pixeldrive.checkpoint) and
+                              `best`: the checkpoint of the best evaluation so far (most laps
+                              completed, then highest return), saved when it is made
         report.json, report.png
 
 Stopping: the step or episode budget, the target score (mean return of the last 100
@@ -37,6 +39,7 @@ from .checkpoint import (
     atomic_write_text,
     load_modules,
     load_optimizers,
+    mark_best,
     read_meta,
     resolve_checkpoint,
     save_checkpoint,
@@ -54,6 +57,7 @@ class Counters:
     wall_time: float = 0.0  # seconds of the run, evaluations included, summed over sessions
     eval_time: float = 0.0  # the part of wall_time spent in evaluations
     best_mean100: float = float("-inf")
+    best_eval: list[float] | None = None  # (lap completion, mean return) of `best`
     returns: list[float] = field(default_factory=list)  # the last 100 episode returns
     demo_steps: int = 0  # demonstrated transitions learned from (not env steps)
     stop_reason: str | None = None
@@ -216,7 +220,7 @@ class Trainer:
             "n_actions": int(self.env.action_space.n) if self.cfg.discrete else None,
             "counters": {"steps": c.steps, "episodes": c.episodes, "updates": c.updates,
                          "wall_time": c.wall_time, "eval_time": c.eval_time,
-                         "best_mean100": c.best_mean100,
+                         "best_mean100": c.best_mean100, "best_eval": c.best_eval,
                          "returns": c.returns[-100:], "demo_steps": c.demo_steps},
             "agent_updates": self.agent.updates,
             "exploration": self.agent.exploration_state(),
@@ -238,7 +242,8 @@ class Trainer:
         self.counters = Counters(steps=c["steps"], episodes=c["episodes"],
                                  updates=c["updates"], wall_time=c["wall_time"],
                                  eval_time=c.get("eval_time", 0.0),
-                                 best_mean100=c["best_mean100"], returns=list(c["returns"]),
+                                 best_mean100=c["best_mean100"], best_eval=c.get("best_eval"),
+                                 returns=list(c["returns"]),
                                  demo_steps=c.get("demo_steps", 0))
         self.last_eval = meta.get("last_eval")
         self.start_training_at = self.counters.steps + self.cfg.start_training_at
@@ -272,6 +277,17 @@ class Trainer:
                           "eval_seconds": seconds, **summary}
         self._log("evals.jsonl", {**self.last_eval, "per_episode": result["per_episode"]})
         return self.last_eval
+
+    def _improves_best(self) -> bool:
+        """Whether the last evaluation beats the best one so far; it becomes the best."""
+        e = self.last_eval
+        if not e or not e.get("episodes"):
+            return False
+        score = [float(e.get("lap_completion_rate") or 0.0), float(e["mean_return"])]
+        if self.counters.best_eval is not None and score <= self.counters.best_eval:
+            return False
+        self.counters.best_eval = score
+        return True
 
     # -- the loop ---------------------------------------------------------------------------
     def elapsed(self) -> float:
@@ -328,6 +344,8 @@ class Trainer:
                             self.losses.append(m.get("loss", m.get("critic_loss", 0.0)))
                         if next_eval is not None and c.steps >= next_eval:
                             self.run_eval()
+                            if self._improves_best():
+                                mark_best(self.ckpt_dir, self.save().name)
                             next_eval += cfg.eval_interval
                         if self.progress and c.steps % 250 == 0:
                             self._tick(session_start, c.steps - steps_at_start)
@@ -340,12 +358,16 @@ class Trainer:
                             self.save()
             finally:
                 c.stop_reason = stop.requested or self._done() or "interrupted"
+                improved = False
                 if cfg.eval_interval == 0 or self.last_eval is None or \
                         self.last_eval["steps"] != c.steps:
                     if not stop.requested and cfg.evaluation_samples:
                         self.run_eval()
+                        improved = self._improves_best()
                 c.wall_time = self.elapsed()
-                self.save()
+                name = self.save().name
+                if improved:
+                    mark_best(self.ckpt_dir, name)
                 from .report import write_report
                 write_report(self.run_dir)
         return {"stop_reason": c.stop_reason, "steps": c.steps, "episodes": c.episodes,

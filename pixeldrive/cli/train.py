@@ -58,7 +58,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Evaluate a checkpoint without exploration on held-out tracks.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     e.add_argument("--checkpoint", required=True,
-                   help="checkpoint folder, run folder, or `pretrained`")
+                   help="checkpoint folder, run folder (its latest), RUN/best (the checkpoint "
+                   "of its best evaluation during training), or `pretrained`")
     e.add_argument("--episodes", type=int, default=None,
                    help="episodes (default: one per track seed)")
     e.add_argument("--track-seeds", default=None,
@@ -76,8 +77,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "instead (see the screen options below and docs/screen.md).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     pl.add_argument("--source", default="sim", choices=("sim", "screen"))
-    pl.add_argument("--checkpoint", help="checkpoint folder, run folder, or `pretrained` "
-                    "(required for --source sim)")
+    pl.add_argument("--checkpoint", help="checkpoint folder, run folder, RUN/best, or "
+                    "`pretrained` (required for --source sim)")
     pl.add_argument("--episodes", type=int, default=1,
                     help="episodes to drive (--source screen: 0 runs until Ctrl-C)")
     pl.add_argument("--track-seed", type=track_arg, default=1000)
@@ -172,6 +173,11 @@ def run_train(args: argparse.Namespace) -> int:
     if ev:
         console.print(f"last eval: progress {ev['mean_progress']:.2f} laps, lap completion "
                       f"{ev['lap_completion_rate']:.0%}, return {ev['mean_return']:.1f}")
+    best = run_dir / "checkpoints" / "best"
+    if best.is_file() and trainer.counters.best_eval:
+        laps, ret = trainer.counters.best_eval
+        console.print(f"best eval: {best.read_text().strip()} (lap completion {laps:.0%}, "
+                      f"return {ret:.1f}): --checkpoint {run_dir / 'best'}")
     console.print(f"report: {run_dir / 'report.png'}  (resume: pixeldrive train --resume "
                   f"{run_dir})")
     return 0

@@ -300,3 +300,42 @@ def test_checkpoint_files_get_the_mode_the_umask_gives(tmp_path: Path, umask: in
         os.umask(previous)
     for name in CHECKPOINT_FILES:
         assert stat.S_IMODE((ckpt / name).stat().st_mode) == 0o666 & ~umask, name
+
+
+# -- the best evaluation's checkpoint -------------------------------------------------------
+
+class ScriptedEvals(Trainer):
+    """Evaluations that score as told: (lap completion rate, mean return) in turn."""
+
+    def __init__(self, *args, scores, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.scores = iter(scores)
+
+    def run_eval(self) -> dict:
+        laps, ret = next(self.scores)
+        self.last_eval = {"steps": self.counters.steps, "episodes": 1, "mean_progress": laps,
+                          "lap_completion_rate": laps, "mean_return": ret}
+        return self.last_eval
+
+
+def test_best_points_at_the_checkpoint_of_the_best_evaluation_across_a_resume(
+        run_dir: Path) -> None:
+    cfg = make_config("dqn", total_steps=60, start_training_at=20, evaluation_samples=1,
+                      eval_interval=20)
+    with pytest.raises(CheckpointError, match="no best checkpoint yet"):
+        Trainer(cfg, run_dir)  # a run folder before any evaluation
+        resolve_checkpoint(run_dir / "best")
+    # laps first, then return: 40 beats 20 (more laps) and 60 (same laps, less return)
+    ScriptedEvals(cfg, run_dir / "a", scores=[(0.0, 50.0), (0.5, 1.0), (0.5, 0.5)]).train()
+    best = resolve_checkpoint(run_dir / "a" / "best")
+    assert best.name == "step-000000040" and read_meta(best)["counters"]["steps"] == 40
+    assert resolve_checkpoint(run_dir / "a" / "checkpoints" / "best") == best
+    assert resolve_checkpoint(run_dir / "a").name == "step-000000060"
+    assert load_agent(str(run_dir / "a" / "best"))[2] == best
+    fully_loads(best)
+
+    # the best score so far survives the resume: 0.9 does not beat it, then 1 lap does
+    cfg = load_run_config(run_dir / "a").model_copy(update={"total_steps": 100})
+    ScriptedEvals(cfg, run_dir / "a", resume=True, scores=[(0.5, 0.9), (1.0, 0.0)]).train()
+    best = resolve_checkpoint(run_dir / "a" / "best")
+    assert best.name == "step-000000100" and read_meta(best)["counters"]["best_eval"] == [1.0, 0.0]

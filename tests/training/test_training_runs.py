@@ -77,9 +77,13 @@ def test_a_short_run_writes_its_folder(run_dir: Path) -> None:
     assert result["eval_time"] == pytest.approx(sum(e["eval_seconds"] for e in evals))
     assert evals[1]["train_time"] + result["eval_time"] <= result["wall_time"]
 
-    # snapshots every 4 episodes (steps 80, 160) and the final one
+    # snapshots every 4 episodes (steps 80, 160), the first evaluation's (the best so far)
+    # and the final one; `best` names the better evaluation's
     names = [p.name for p in load_every_checkpoint(run_dir)]
-    assert names == ["step-000000080", "step-000000160", "step-000000200"]
+    assert names == ["step-000000080", "step-000000100", "step-000000160", "step-000000200"]
+    score = [(e["lap_completion_rate"], e["mean_return"]) for e in evals]
+    best = 200 if score[1] > score[0] else 100
+    assert resolve_checkpoint(run_dir / "best").name == f"step-{best:09d}"
     assert (run_dir / "checkpoints" / "latest").read_text().strip() == "step-000000200"
     assert resolve_checkpoint(run_dir).name == "step-000000200"
 
