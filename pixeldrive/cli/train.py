@@ -65,6 +65,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--track-seeds", default=None,
                    help="e.g. 1000-1019 (default: the config's eval_track_seeds)")
     e.add_argument("--device", default="cpu")
+    e.add_argument("--threads", type=_threads, default=None,
+                   help="torch CPU threads (default: torch's; 1 beside other runs)")
     e.add_argument("--json", action="store_true", help="print one JSON object")
     e.add_argument("--out", metavar="FILE", help="also write the JSON object (per-episode rows "
                    "included) to FILE, atomically")
@@ -183,11 +185,22 @@ def run_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _threads(value: str) -> int:
+    if not value.isdigit() or int(value) < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number of threads >= 1, got {value!r}")
+    return int(value)
+
+
 def run_eval(args: argparse.Namespace) -> int:
     from ..config import parse_seed_list
     from ..envs.factory import make_env
     from ..evaluate import evaluate
     from ..policy import greedy, load_agent
+
+    if args.threads:
+        import torch
+
+        torch.set_num_threads(args.threads)
 
     cfg, agent, ckpt = load_agent(args.checkpoint, args.device)
     seeds = parse_seed_list(args.track_seeds or cfg.env.eval_track_seeds)

@@ -8,9 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 import yaml
 from training_testlib import SOURCE, tiny_config
 
+from pixeldrive.checkpoint import resolve_checkpoint
 from pixeldrive.cli import main
 from pixeldrive.envs.factory import make_env
 from pixeldrive.policy import load_agent
@@ -67,6 +69,19 @@ def test_train_eval_report_on_a_gym_source(tmp_path: Path, config_file: Path, ca
     result = one_json_object(capsys.readouterr().out, strict=False)
     assert result["episodes"] == 3 and len(result["per_episode"]) == 3
     assert result["checkpoint"].endswith("step-000000160")
+    # the run's best evaluation, on one thread
+    threads = torch.get_num_threads()
+    try:
+        assert main(["eval", "--checkpoint", str(run / "best"), "--json", "--episodes", "1",
+                     "--threads", "1"]) == 0
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(threads)
+    best = one_json_object(capsys.readouterr().out, strict=False)
+    assert best["checkpoint"] == str(resolve_checkpoint(run / "best"))
+    with pytest.raises(SystemExit):
+        main(["eval", "--checkpoint", str(run), "--threads", "0"])
+    assert "--threads" in capsys.readouterr().err
     # the same greedy episodes, driven here from the loaded checkpoint, score the same
     cfg, agent, _ = load_agent(str(run))
     env = make_env(cfg.env, True, cfg.num_max_steps, evaluation=True)
