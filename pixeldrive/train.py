@@ -139,6 +139,7 @@ class Trainer:
         self._session_start: float | None = None  # set while train() runs
         self._wall_at_start = 0.0
         self.last_eval: dict[str, Any] | None = None
+        self._best_pending = False  # the last evaluation is the best: the next save marks it
         self.start_training_at = cfg.start_training_at
         self.losses: deque[float] = deque(maxlen=100)
         self.ckpt_dir = self.run_dir / "checkpoints"
@@ -227,8 +228,12 @@ class Trainer:
             "rng": {"replay": self.replay._rng.bit_generator.state},
             "last_eval": self.last_eval,
         }
-        return save_checkpoint(self.ckpt_dir, f"step-{c.steps:09d}", self.agent.modules(),
+        ckpt = save_checkpoint(self.ckpt_dir, f"step-{c.steps:09d}", self.agent.modules(),
                                self.agent.optimizers(), meta)
+        if self._best_pending:
+            mark_best(self.ckpt_dir, ckpt.name)
+            self._best_pending = False
+        return ckpt
 
     def _restore(self) -> None:
         ckpt = resolve_checkpoint(self.run_dir)
@@ -278,16 +283,16 @@ class Trainer:
         self._log("evals.jsonl", {**self.last_eval, "per_episode": result["per_episode"]})
         return self.last_eval
 
-    def _improves_best(self) -> bool:
-        """Whether the last evaluation beats the best one so far; it becomes the best."""
+    def _note_best(self) -> None:
+        """If the last evaluation beats the best one so far, it becomes the best, and the
+        checkpoint saved next (at this step) is marked `best`."""
         e = self.last_eval
         if not e or not e.get("episodes"):
-            return False
+            return
         score = [float(e.get("lap_completion_rate") or 0.0), float(e["mean_return"])]
-        if self.counters.best_eval is not None and score <= self.counters.best_eval:
-            return False
-        self.counters.best_eval = score
-        return True
+        if self.counters.best_eval is None or score > self.counters.best_eval:
+            self.counters.best_eval = score
+            self._best_pending = True
 
     # -- the loop ---------------------------------------------------------------------------
     def elapsed(self) -> float:
@@ -344,13 +349,14 @@ class Trainer:
                             self.losses.append(m.get("loss", m.get("critic_loss", 0.0)))
                         if next_eval is not None and c.steps >= next_eval:
                             self.run_eval()
-                            if self._improves_best():
-                                mark_best(self.ckpt_dir, self.save().name)
+                            self._note_best()
                             next_eval += cfg.eval_interval
                         if self.progress and c.steps % 250 == 0:
                             self._tick(session_start, c.steps - steps_at_start)
                         if stop.requested or c.steps >= cfg.total_steps:
-                            break
+                            break  # the final save below marks a pending best
+                        if self._best_pending:
+                            self.save()
                     c.wall_time = self.elapsed()
                     if done:  # an episode cut short by a stop request is not counted
                         self._end_episode(ep_return, ep_steps, c.steps - ep_start, info)
@@ -358,16 +364,13 @@ class Trainer:
                             self.save()
             finally:
                 c.stop_reason = stop.requested or self._done() or "interrupted"
-                improved = False
                 if cfg.eval_interval == 0 or self.last_eval is None or \
                         self.last_eval["steps"] != c.steps:
                     if not stop.requested and cfg.evaluation_samples:
                         self.run_eval()
-                        improved = self._improves_best()
+                        self._note_best()
                 c.wall_time = self.elapsed()
-                name = self.save().name
-                if improved:
-                    mark_best(self.ckpt_dir, name)
+                self.save()
                 from .report import write_report
                 write_report(self.run_dir)
         return {"stop_reason": c.stop_reason, "steps": c.steps, "episodes": c.episodes,

@@ -319,7 +319,7 @@ class ScriptedEvals(Trainer):
 
 
 def test_best_points_at_the_checkpoint_of_the_best_evaluation_across_a_resume(
-        run_dir: Path) -> None:
+        run_dir: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     cfg = make_config("dqn", total_steps=60, start_training_at=20, evaluation_samples=1,
                       eval_interval=20)
     with pytest.raises(CheckpointError, match="no best checkpoint yet"):
@@ -335,7 +335,14 @@ def test_best_points_at_the_checkpoint_of_the_best_evaluation_across_a_resume(
     fully_loads(best)
 
     # the best score so far survives the resume: 0.9 does not beat it, then 1 lap does
+    import pixeldrive.train as train_module
+
+    saved = []
+    real_save = train_module.save_checkpoint
+    monkeypatch.setattr(train_module, "save_checkpoint",
+                        lambda d, name, *a: saved.append(name) or real_save(d, name, *a))
     cfg = load_run_config(run_dir / "a").model_copy(update={"total_steps": 100})
     ScriptedEvals(cfg, run_dir / "a", resume=True, scores=[(0.5, 0.9), (1.0, 0.0)]).train()
     best = resolve_checkpoint(run_dir / "a" / "best")
     assert best.name == "step-000000100" and read_meta(best)["counters"]["best_eval"] == [1.0, 0.0]
+    assert saved.count("step-000000100") == 1  # the best at the last step is the final save
