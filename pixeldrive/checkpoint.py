@@ -145,6 +145,32 @@ def mark_best(directory: Path, name: str) -> None:
     atomic_write_text(Path(directory) / "best", name + "\n")
 
 
+def prune_checkpoints(directory: Path, keep: int) -> list[str]:
+    """Remove all but the newest `keep` checkpoints in `directory`; the ones `latest` and
+    `best` name always stay. Returns the names removed.
+
+    Only complete checkpoints (`step-*` with meta.json) count: a temporary folder of a save
+    in progress, or one stepping aside for its replacement, is left to the save that owns it.
+    """
+    if keep < 1:
+        raise ValueError(f"keep must be at least 1, got {keep}")
+    directory = Path(directory)
+    steps = sorted(p.name for p in directory.glob("step-*") if (p / "meta.json").is_file())
+    pinned = set()
+    for pointer in ("latest", "best"):
+        try:
+            pinned.add((directory / pointer).read_text().strip())
+        except OSError:
+            pass
+    doomed = [n for n in steps[:-keep] if n not in pinned]
+    for name in doomed:
+        # renamed aside first, so a reader never opens a half-removed checkpoint
+        aside = directory / f".pruned-{name}"
+        os.rename(directory / name, aside)
+        shutil.rmtree(aside, ignore_errors=True)
+    return doomed
+
+
 def _follow(pointer: Path) -> Path:
     name = pointer.read_text().strip()
     for target in (pointer.parent / name, pointer.parent / f"{REPLACED_PREFIX}{name}"):

@@ -227,6 +227,9 @@ class TrainConfig(_Strict):
     soft_target_update_rate: float | None = Field(None, gt=0.0, le=1.0)  # tau
     target_update_interval: int | None = Field(None, ge=1)  # hard copy every N updates
     snapshot_interval: int = Field(50, ge=1)  # episodes between checkpoints
+    # checkpoints kept in the run folder (newest first; `best` and `latest` always stay);
+    # null keeps every one (a pixel TD3 checkpoint is ~70 MB with its optimizers)
+    keep_checkpoints: int | None = Field(5, ge=1)
     replay_memory: ReplayConfig = Field(default_factory=ReplayConfig)
     strategy: StrategyConfig = Field(default_factory=StrategyConfig)
     optimizer: OptimizerConfig | None = None  # DQN family

@@ -40,6 +40,7 @@ from .checkpoint import (
     load_modules,
     load_optimizers,
     mark_best,
+    prune_checkpoints,
     read_meta,
     resolve_checkpoint,
     save_checkpoint,
@@ -233,6 +234,8 @@ class Trainer:
         if self._best_pending:
             mark_best(self.ckpt_dir, ckpt.name)
             self._best_pending = False
+        if self.cfg.keep_checkpoints is not None:
+            prune_checkpoints(self.ckpt_dir, self.cfg.keep_checkpoints)
         return ckpt
 
     def _restore(self) -> None:
@@ -360,8 +363,8 @@ class Trainer:
                     c.wall_time = self.elapsed()
                     if done:  # an episode cut short by a stop request is not counted
                         self._end_episode(ep_return, ep_steps, c.steps - ep_start, info)
-                        if c.episodes % cfg.snapshot_interval == 0:
-                            self.save()
+                        if c.episodes % cfg.snapshot_interval == 0 and not self._done():
+                            self.save()  # (at the end, the final save below writes it)
             finally:
                 c.stop_reason = stop.requested or self._done() or "interrupted"
                 if cfg.eval_interval == 0 or self.last_eval is None or \

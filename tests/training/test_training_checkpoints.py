@@ -346,3 +346,53 @@ def test_best_points_at_the_checkpoint_of_the_best_evaluation_across_a_resume(
     best = resolve_checkpoint(run_dir / "a" / "best")
     assert best.name == "step-000000100" and read_meta(best)["counters"]["best_eval"] == [1.0, 0.0]
     assert saved.count("step-000000100") == 1  # the best at the last step is the final save
+
+
+# -- pruning old checkpoints ----------------------------------------------------------------
+
+def test_prune_keeps_the_newest_and_whatever_latest_and_best_name(tmp_path: Path) -> None:
+    for step in (10, 20, 30, 40, 50):
+        (tmp_path / f"step-{step:09d}").mkdir()
+        (tmp_path / f"step-{step:09d}" / "meta.json").write_text("{}")
+    (tmp_path / "step-000000060").mkdir()  # no meta.json: not a checkpoint, left alone
+    (tmp_path / ".tmp-step-000000070-1").mkdir()  # a save in progress, left to its owner
+    checkpoint.mark_best(tmp_path, "step-000000020")
+    checkpoint.atomic_write_text(tmp_path / "latest", "step-000000050\n")
+    removed = checkpoint.prune_checkpoints(tmp_path, keep=2)
+    assert removed == ["step-000000010", "step-000000030"]
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert left == [".tmp-step-000000070-1", "best", "latest", "step-000000020",
+                    "step-000000040", "step-000000050", "step-000000060"]
+    assert checkpoint.prune_checkpoints(tmp_path, keep=2) == []
+    with pytest.raises(ValueError, match="at least 1"):
+        checkpoint.prune_checkpoints(tmp_path, keep=0)
+
+
+def test_training_keeps_keep_checkpoints_and_the_best(
+        run_dir: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import pixeldrive.train as train_module
+
+    saved = []
+    real_save = train_module.save_checkpoint
+    monkeypatch.setattr(train_module, "save_checkpoint",
+                        lambda d, name, *a: saved.append(name) or real_save(d, name, *a))
+    cfg = make_config("dqn", total_steps=100, start_training_at=20, evaluation_samples=1,
+                      eval_interval=20, snapshot_interval=1, keep_checkpoints=2)
+    # the best evaluation is the first one (step 20); every later one is worse
+    ScriptedEvals(cfg, run_dir, scores=[(1.0, 9.0)] + [(0.0, 0.0)] * 4).train()
+    assert len(saved) > 4 and saved[0] < "step-000000021"
+    assert saved.count("step-000000100") == 1  # the last episode's snapshot is the final save
+    names = sorted(p.name for p in (run_dir / "checkpoints").glob("step-*"))
+    best = resolve_checkpoint(run_dir / "best")
+    assert best.name <= "step-000000021" and best.name in saved
+    assert names == sorted({best.name, *saved[-2:]})
+    assert resolve_checkpoint(run_dir).name == "step-000000100"
+    fully_loads(best)
+    assert not list((run_dir / "checkpoints").glob(".pruned-*"))
+
+    # null keeps every checkpoint
+    saved.clear()
+    cfg = cfg.model_copy(update={"keep_checkpoints": None})
+    ScriptedEvals(cfg, run_dir / "all", scores=[(1.0, 9.0)] + [(0.0, 0.0)] * 4).train()
+    assert sorted(p.name for p in (run_dir / "all" / "checkpoints").glob("step-*")) == \
+        sorted(set(saved))
