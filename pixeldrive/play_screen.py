@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from .cli.common import threads_arg
 from .games import GameProfile, load_profile
 
 POLICIES = ("checkpoint", "random", "keyboard-passthrough")
@@ -63,9 +64,9 @@ def add_screen_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--title", help="capture this window title instead of the profile's")
     g.add_argument("--hz", type=float, help="control rate instead of the profile's control_hz")
     g.add_argument("--max-steps", type=int, help="steps per episode instead of the profile's")
-    g.add_argument("--torch-threads", type=int, default=1,
-                   help="CPU threads for the network; 1 keeps its latency steady while the "
-                   "game uses the other cores")
+    g.add_argument("--threads", "--torch-threads", dest="torch_threads", type=threads_arg, metavar="N",
+                   default=1, help="torch CPU threads for the network (sim or screen); 1 keeps "
+                   "its latency steady while the game or other runs use the other cores")
 
 
 def run_play_screen(args: argparse.Namespace) -> int:

@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterator
 import numpy as np
 from rich.markup import escape
 
-from .common import console
+from .common import console, set_threads, threads_arg
 
 DATASET_HELP = ("a dataset folder: manifest.json plus episodes/episode_NNNNNN.h5, one HDF5 file "
                 "per episode (docs/datasets.md)")
@@ -39,6 +39,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="with --controller agent: a run folder, a checkpoint, or 'pretrained'; "
                    "the camera, frame size and stack come from its config")
     r.add_argument("--episodes", type=int, default=1, help="episodes to record")
+    r.add_argument("--threads", type=threads_arg, default=None, metavar="N",
+                   help="with --controller agent: torch CPU threads (default: torch's; 1 "
+                   "beside other runs)")
     r.add_argument("--out", required=True, metavar="DIR", help="dataset folder (created, or "
                    "appended to)")
     r.add_argument("--force", action="store_true", help="replace an existing dataset in --out")
@@ -221,6 +224,7 @@ def run_record(args: argparse.Namespace) -> int:
     if args.checkpoint is not None:
         from ..policy import greedy, load_agent
 
+        set_threads(args.threads)
         agent_cfg, agent, ckpt = load_agent(args.checkpoint)
         if agent_cfg.env.source != "sim" or agent_cfg.env.obs_type != "pixels":
             raise ValueError(f"{ckpt}: this agent was trained on {agent_cfg.env.source} "

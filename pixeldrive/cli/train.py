@@ -7,7 +7,7 @@ import json
 import time
 from pathlib import Path
 
-from .common import console, track_arg
+from .common import console, set_threads, threads_arg, track_arg
 
 
 def _overrides(args: argparse.Namespace) -> dict:
@@ -65,7 +65,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--track-seeds", default=None,
                    help="e.g. 1000-1019 (default: the config's eval_track_seeds)")
     e.add_argument("--device", default="cpu")
-    e.add_argument("--threads", type=_threads, default=None,
+    e.add_argument("--threads", type=threads_arg, default=None,
                    help="torch CPU threads (default: torch's; 1 beside other runs)")
     e.add_argument("--json", action="store_true", help="print one JSON object")
     e.add_argument("--out", metavar="FILE", help="also write the JSON object (per-episode rows "
@@ -185,23 +185,13 @@ def run_train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _threads(value: str) -> int:
-    if not value.isdigit() or int(value) < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number of threads >= 1, got {value!r}")
-    return int(value)
-
-
 def run_eval(args: argparse.Namespace) -> int:
     from ..config import parse_seed_list
     from ..envs.factory import make_env
     from ..evaluate import evaluate
     from ..policy import greedy, load_agent
 
-    if args.threads:
-        import torch
-
-        torch.set_num_threads(args.threads)
-
+    set_threads(args.threads)
     cfg, agent, ckpt = load_agent(args.checkpoint, args.device)
     seeds = parse_seed_list(args.track_seeds or cfg.env.eval_track_seeds)
     episodes = args.episodes or len(seeds)
@@ -252,6 +242,7 @@ def run_play(args: argparse.Namespace) -> int:
     from ..envs.factory import make_env
     from ..policy import load_agent
 
+    set_threads(args.torch_threads)
     cfg, agent, ckpt = load_agent(args.checkpoint, args.device)
     env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True,
                    track_seeds=[args.track_seed] if isinstance(args.track_seed, int) else None,

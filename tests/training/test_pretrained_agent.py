@@ -35,3 +35,25 @@ def test_the_shipped_agent_laps_held_out_tracks(name, capsys):
     # differs on a CPU without bf16
     assert result["lap_completion_rate"] >= 2 / 3
     assert result["speed_vs_expert"] > 0.8
+
+
+@pytest.mark.timeout(300)
+def test_play_shows_the_shipped_agent_lapping_a_held_out_track(tmp_path, capsys):
+    import torch
+
+    capsys.readouterr()
+    video = tmp_path / "lap.mp4"
+    before = torch.get_num_threads()
+    try:
+        assert main(["play", "--source", "sim", "--checkpoint", "pretrained", "--track-seed",
+                     "1005", "--video", str(video), "--threads", "2"]) == 0
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
+    out = capsys.readouterr().err
+    assert "episode 0: track 1005  lap " in out and "lap —" not in out
+    assert "end: laps" in out, out  # the lap was completed, not cut short
+    assert video.stat().st_size > 10_000
+    with pytest.raises(SystemExit):
+        main(["play", "--source", "sim", "--checkpoint", "pretrained", "--threads", "0"])
+    assert "--threads" in capsys.readouterr().err

@@ -69,12 +69,12 @@ def test_train_eval_report_on_a_gym_source(tmp_path: Path, config_file: Path, ca
     result = one_json_object(capsys.readouterr().out, strict=False)
     assert result["episodes"] == 3 and len(result["per_episode"]) == 3
     assert result["checkpoint"].endswith("step-000000160")
-    # the run's best evaluation, on one thread
+    # the run's best evaluation, on two threads (the tests run on one)
     threads = torch.get_num_threads()
     try:
         assert main(["eval", "--checkpoint", str(run / "best"), "--json", "--episodes", "1",
-                     "--threads", "1"]) == 0
-        assert torch.get_num_threads() == 1
+                     "--threads", "2"]) == 0
+        assert torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(threads)
     best = one_json_object(capsys.readouterr().out, strict=False)
@@ -145,8 +145,13 @@ def test_sim_smoke_run_end_to_end(tmp_path: Path, capsys) -> None:
     from pixeldrive.policy import load_agent
 
     out = tmp_path / "agent-drives"
-    assert main(["record", "--controller", "agent", "--checkpoint", str(run), "--out", str(out),
-                 "--track-seed", "oval", "--max-steps", "15"]) == 0
+    threads = torch.get_num_threads()
+    try:
+        assert main(["record", "--controller", "agent", "--checkpoint", str(run), "--out",
+                     str(out), "--track-seed", "oval", "--max-steps", "15", "--threads", "2"]) == 0
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(threads)
     _, agent, _ = load_agent(str(run))
     ep = next(Dataset(out).episodes())
     assert ep.steps == 15 and ep.action_index is not None
