@@ -21,6 +21,11 @@ scale is [-1, 1] for every control).
 `--set strategy.random_brake=P` also reaches SB3's DQN: its env's `action_space.sample()`,
 which SB3 explores with, then brakes at the same rate as our epsilon-greedy's random actions.
 
+Choosing a run's best checkpoint on the held-out tracks would make its held-out figures
+optimistic. With `--pick-tracks 2000-2019` every evaluation is repeated on those tracks,
+`checkpoints/best` is ranked there (lap completion, then return), and each run's summary
+gives the held-out figures of the evaluation chosen (`picked_*`).
+
 In pieces: rerunning with the same `--keep DIR` resumes unfinished runs (ours from the
 Trainer's latest checkpoint, SB3's from the model saved at its last evaluation) and skips
 finished ones. Replay memories are not saved: a resumed run refills `start_training_at` (SB3:
@@ -35,7 +40,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
 import sys
 import tempfile
@@ -43,25 +47,18 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
-import yaml
 
 from pixeldrive.checkpoint import CheckpointError, atomic_write_text, read_meta, resolve_checkpoint
-from pixeldrive.config import load_config, parse_seed_list, set_dotted
-from pixeldrive.envs.factory import make_env
-from pixeldrive.envs.wrappers import RandomBrakeSampling
-from pixeldrive.evaluate import evaluate
+from pixeldrive.config import parse_seed_list
 from pixeldrive.report import read_jsonl
 from pixeldrive.train import Trainer, load_run_config
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from learning_common import curve_row, parse_sets, train_config  # noqa: E402
 from learning_report import machine, plot, show, summary, table  # noqa: E402
+from learning_sb3 import SB3_ENTRIES, run_sb3, sb3_action_noise, sb3_kwargs  # noqa: E402, F401
 
-EVAL_SEED = 10_000  # the Trainer's evaluation seed: every entry drives the same episodes
-METRICS = ("lap_completion_rate", "mean_progress", "mean_speed", "off_track_rate",
-           "mean_return", "speed_vs_expert")
-CURVE = ("steps", "train_wall_s", "updates", *METRICS, "eval_wall_s")
 BN = {"network.batch_norm": True, "critic.batch_norm": True}
 OU = {"strategy.method": "ornstein_uhlenbeck", "strategy.theta": [0.6, 1.0, 1.0],
       "strategy.mu": [0.0, 0.5, -0.1], "strategy.sigma": [0.3, 0.1, 0.05]}  # configs/ddpg-state.yaml
@@ -85,57 +82,43 @@ ENTRIES: dict[str, tuple[str, dict[str, Any], str]] = {  # name: (preset, overri
     "td3-demos": ("td3", {"demonstrations": "DEMOS"}, "TD3, pixels, from --demos first"),
     "d3qn-demos": ("d3qn", {"demonstrations": "DEMOS"}, "dueling double DQN, from --demos first"),
 }
-SB3_ENTRIES = {"sb3-dqn": ("DQN", "dqn", "stable-baselines3 DQN('CnnPolicy'), 1053 controls"),
-               "sb3-td3": ("TD3", "td3", "stable-baselines3 TD3('CnnPolicy')")}
 HEADLINE = "dqn,d3qn,ddpg,td3,ddpg-state,sb3-dqn,sb3-td3"
 
 
-def parse_sets(items: list[str], entry: str) -> dict[str, Any]:
-    """`KEY=VALUE` for every entry, `ENTRY:KEY=VALUE` for one; values are YAML."""
-    if bad := [i for i in items if "=" not in i]:
-        raise SystemExit(f"expected [ENTRY:]KEY=VALUE, got {bad[0]!r}")
-    split = [(*k.strip().rpartition(":")[::2], v) for k, v in (i.split("=", 1) for i in items)]
-    return {key: yaml.safe_load(raw) for scope, key, raw in split if scope in ("", entry)}
-
-
-def train_config(preset: str, args: argparse.Namespace, seed: int, extra: dict[str, Any]):
-    if extra.get("demonstrations") == "DEMOS":
-        if not args.demos:
-            raise SystemExit("the *-demos entries need --demos DATASET (pixeldrive record)")
-        extra = {**extra, "demonstrations": {"dataset": str(Path(args.demos).resolve()),
-                                             "pretrain_updates": args.demo_updates,
-                                             "batch_size": 64, "bc_weight": args.demo_bc}}
-    return load_config(preset, {
-        "total_steps": args.steps, "seed": seed, "eval_interval": args.eval_interval,
-        "evaluation_samples": args.eval_episodes, "env.track_seeds": args.train_tracks,
-        "env.eval_track_seeds": args.eval_tracks, "env.difficulty": args.difficulty,
-        "device": args.device, "num_threads": args.threads or None, **extra})
-
-
-def curve_row(row: dict[str, Any]) -> dict[str, Any]:
-    """A row of evals.jsonl as a curve point; the Trainer's clock names are translated."""
-    row = {"train_wall_s": row.get("train_time"), "eval_wall_s": row.get("eval_seconds"), **row}
-    return {k: row.get(k) for k in CURVE}
-
-
-def read_json(path: Path) -> dict[str, Any]:
-    try:
-        return json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError):
-        return {}
-
-
 class ReportingTrainer(Trainer):
-    """The project's Trainer, handing each evaluation's curve row to `on_eval`."""
+    """The project's Trainer, handing each evaluation's curve row to `on_eval`. With pick
+    tracks, every evaluation on the held-out tracks is followed by one on the pick tracks
+    (logged to picks.jsonl), and that one is what the Trainer ranks for `checkpoints/best`."""
 
-    def __init__(self, cfg, run_dir: Path, resume: bool, on_eval) -> None:
+    def __init__(self, cfg, run_dir: Path, resume: bool, on_eval,
+                 pick_seeds: list[int] | None = None) -> None:
         super().__init__(cfg, run_dir, resume=resume)
-        self.on_eval = on_eval
+        self.on_eval, self.pick_seeds, self._log_as = on_eval, pick_seeds, None
+        picks = run_dir / "picks.jsonl"
+        if resume and picks.exists():  # as the Trainer does with evals.jsonl
+            rows = [r for r in read_jsonl(picks) if r["steps"] <= self.counters.steps]
+            atomic_write_text(picks, "".join(json.dumps(r) + "\n" for r in rows))
+
+    def _log(self, name: str, row: dict[str, Any]) -> None:
+        super()._log(self._log_as or name, row)
 
     def run_eval(self) -> dict[str, Any]:
         out = super().run_eval()
-        self.on_eval(curve_row(out))
-        return out
+        pick = None
+        if self.pick_seeds:
+            held_out, self.eval_seeds, self._log_as = self.eval_seeds, self.pick_seeds, \
+                "picks.jsonl"
+            try:
+                pick = super().run_eval()  # last: it is the one `_note_best` ranks
+            finally:
+                self.eval_seeds, self._log_as = held_out, None
+        self.on_eval(curve_row(out, pick))
+        return self.last_eval
+
+
+def our_curve(run_dir: Path) -> list[dict[str, Any]]:
+    picks = {r["steps"]: r for r in read_jsonl(run_dir / "picks.jsonl")}
+    return [curve_row(e, picks.get(e["steps"])) for e in read_jsonl(run_dir / "evals.jsonl")]
 
 
 def run_ours(name: str, seed: int, args, run_dir: Path, record) -> list[dict]:
@@ -156,142 +139,14 @@ def run_ours(name: str, seed: int, args, run_dir: Path, record) -> list[dict]:
         evals = read_jsonl(run_dir / "evals.jsonl")
         if steps >= cfg.total_steps and evals and evals[-1]["steps"] == steps:
             print(f"{name} seed {seed}: finished at {steps} env steps, skipped")
-            return [curve_row(e) for e in evals]
-    trainer = ReportingTrainer(cfg, run_dir, steps is not None, record)
-    for row in read_jsonl(run_dir / "evals.jsonl"):  # what a resumed run measured before
-        record(curve_row(row), quiet=True)
+            return our_curve(run_dir)
+    pick_seeds = parse_seed_list(args.pick_tracks) if args.pick_tracks else None
+    trainer = ReportingTrainer(cfg, run_dir, steps is not None, record, pick_seeds)
+    for row in our_curve(run_dir):  # what a resumed run measured before
+        record(row, quiet=True)
     if trainer.train()["stop_reason"] in ("SIGINT", "SIGTERM"):
         raise KeyboardInterrupt
-    return [curve_row(e) for e in read_jsonl(run_dir / "evals.jsonl")]
-
-
-def sb3_kwargs(name: str, args: argparse.Namespace) -> dict[str, Any]:
-    kw: dict[str, Any] = {"buffer_size": min(100_000, args.steps),
-                          "learning_starts": max(args.steps // 100, 100), "batch_size": 32,
-                          "gamma": 0.99, "train_freq": 4, "gradient_steps": 1,
-                          "optimize_memory_usage": True,
-                          "replay_buffer_kwargs": {"handle_timeout_termination": False},
-                          "policy_kwargs": {"normalize_images": True}}
-    if name == "sb3-dqn":
-        kw.update(learning_rate=1e-4, target_update_interval=1000, exploration_fraction=0.1,
-                  exploration_initial_eps=1.0, exploration_final_eps=0.01, max_grad_norm=10.0)
-    else:
-        kw.update(learning_rate=1e-3, tau=0.005, policy_delay=2, target_policy_noise=0.2,
-                  target_noise_clip=0.5, action_noise_sigma=0.1)
-    for key, value in parse_sets(args.sb3_set, name).items():
-        set_dotted(kw, key, value)
-    return kw
-
-
-def sb3_action_noise(sigma: float | list[float]):
-    """SB3's Gaussian action noise: one sigma, or three (steer, accel, brake), in SB3's
-    [-1, 1] action scale (twice ours for accel and brake)."""
-    from stable_baselines3.common.noise import NormalActionNoise
-
-    values = np.atleast_1d(np.asarray(sigma, dtype=float))
-    if values.shape not in ((1,), (3,)) or (values < 0).any():
-        raise SystemExit(f"action_noise_sigma: expected one value or three (steer, accel, "
-                         f"brake), each >= 0; got {sigma!r}")
-    return NormalActionNoise(np.zeros(3), np.broadcast_to(values, (3,)).copy())
-
-
-def run_sb3(name: str, seed: int, args, run_dir: Path, record) -> list[dict]:
-    import stable_baselines3
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    algo, preset, _ = SB3_ENTRIES[name]
-    cfg = train_config(preset, args, seed, parse_sets(args.set, name))
-    kw = sb3_kwargs(name, args)
-    state = read_json(run_dir / "state.json")
-    if state and state.get("kwargs") != json.loads(json.dumps(kw)):
-        raise SystemExit(f"{run_dir} holds a run with other SB3 settings (they scale with "
-                         "--steps unless --sb3-set fixes them); use another --keep")
-    if not state or not (run_dir / "model.zip").exists():
-        shutil.rmtree(run_dir, ignore_errors=True)
-        state = {}
-    run_dir.mkdir(parents=True, exist_ok=True)
-    done, log = state.get("steps", 0), run_dir / "evals.jsonl"
-    logged = read_jsonl(log)
-    rows = [r for r in logged if r["steps"] <= done]  # drop rows past the saved model
-    if done >= args.steps and rows and rows[-1]["steps"] == done:
-        print(f"{name} seed {seed}: finished at {done} env steps, skipped")
-        return [curve_row(r) for r in rows]
-    if len(rows) < len(logged):
-        atomic_write_text(log, "".join(json.dumps(r) + "\n" for r in rows))
-    for row in rows:
-        record(curve_row(row), quiet=True)
-    env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps)
-    if cfg.discrete and cfg.strategy.random_brake is not None:  # SB3 explores by sample()
-        d = cfg.env.discrete
-        env = RandomBrakeSampling(env, (d.steer, d.accel, d.brake), cfg.strategy.random_brake,
-                                  seed=seed)
-    eval_seeds = parse_seed_list(cfg.env.eval_track_seeds)
-    eval_env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True,
-                        track_seeds=eval_seeds)
-    cls = getattr(stable_baselines3, algo)
-    if state:
-        model = cls.load(run_dir / "model.zip", env=env, device=args.device)
-        model._last_obs = None  # a fresh env: start with a reset
-    else:
-        built = {k: v for k, v in kw.items() if k != "action_noise_sigma"}
-        if "action_noise_sigma" in kw:
-            built["action_noise"] = sb3_action_noise(kw["action_noise_sigma"])
-        model = cls("CnnPolicy", env, seed=seed, device=args.device, verbose=0, **built)
-    # as the Trainer after a resume: no updates until the empty replay holds learning_starts
-    refill, sb3_train = (kw["learning_starts"] if state else 0), model.train
-
-    def gated_train(gradient_steps: int, batch_size: int = 100) -> None:
-        if model.replay_buffer.size() >= refill:
-            sb3_train(gradient_steps=gradient_steps, batch_size=batch_size)
-
-    model.train = gated_train
-    clock = {"t0": time.perf_counter(), "paused": 0.0}
-
-    def evaluate_now() -> None:
-        start = time.perf_counter()
-        train_s = state.get("train_wall_s", 0.0) + start - clock["t0"] - clock["paused"]
-        res = evaluate(eval_env, lambda o: model.predict(o, deterministic=True)[0],
-                       cfg.evaluation_samples, eval_seeds, seed=EVAL_SEED,
-                       difficulty=cfg.env.difficulty, action_repeat=cfg.env.action_repeat)
-        row = {"steps": model.num_timesteps, **{k: res[k] for k in METRICS},
-               "updates": model._n_updates, "train_wall_s": train_s,
-               "eval_wall_s": time.perf_counter() - start}
-        with open(log, "a") as f:
-            f.write(json.dumps({**row, "per_episode": res["per_episode"]}) + "\n")
-        model.save(run_dir / "model.tmp.zip", exclude=["train"])
-        os.replace(run_dir / "model.tmp.zip", run_dir / "model.zip")
-        atomic_write_text(run_dir / "state.json", json.dumps(
-            {"steps": row["steps"], "train_wall_s": train_s, "kwargs": kw}))
-        clock["paused"] += time.perf_counter() - start
-        record(curve_row(row))
-
-    class EvalAtRolloutStart(BaseCallback):
-        """Evaluates at the first rollout start (so after that rollout's update) at or past
-        each multiple of the eval interval."""
-
-        next = (done // args.eval_interval + 1) * args.eval_interval if args.eval_interval \
-            else None
-
-        def _on_training_start(self) -> None:
-            clock.update(t0=time.perf_counter(), paused=0.0)
-
-        def _on_rollout_start(self) -> None:
-            if self.next is not None and model.num_timesteps >= self.next:
-                evaluate_now()
-                while self.next <= model.num_timesteps:
-                    self.next += args.eval_interval
-
-        def _on_step(self) -> bool:
-            return True
-
-    model.learn(total_timesteps=args.steps - done, callback=EvalAtRolloutStart(),
-                reset_num_timesteps=not state)
-    rows = read_jsonl(log)
-    if not rows or rows[-1]["steps"] != model.num_timesteps:
-        evaluate_now()
-    env.close()
-    eval_env.close()
-    return [curve_row(r) for r in read_jsonl(log)]
+    return our_curve(run_dir)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -310,6 +165,10 @@ def parser() -> argparse.ArgumentParser:
                     help="episodes per evaluation; episode i drives eval track i mod n")
     ap.add_argument("--train-tracks", default="0-49", help="track seeds to train on")
     ap.add_argument("--eval-tracks", default="1000-1019", help="held-out track seeds")
+    ap.add_argument("--pick-tracks", default="", metavar="SEEDS",
+                    help="also evaluate on these tracks (e.g. 2000-2019) after each held-out "
+                    "evaluation, and choose each run's best checkpoint on them, so the "
+                    "held-out figures of the one chosen are not chosen on the held-out tracks")
     ap.add_argument("--difficulty", default="normal", choices=("easy", "normal", "hard"),
                     help="the track generator's settings, for training and held-out tracks")
     ap.add_argument("--device", default="cpu", help="cpu or cuda, for every entry")
@@ -354,12 +213,20 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"unknown entries {unknown}; see --help" if unknown
                          else "--eval-episodes must be at least 1")
     seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
+    if args.pick_tracks:
+        try:
+            shared = set(parse_seed_list(args.pick_tracks)) & set(parse_seed_list(args.eval_tracks))
+        except ValueError as exc:
+            raise SystemExit(f"--pick-tracks / --eval-tracks: {exc}") from None
+        if shared:
+            raise SystemExit(f"--pick-tracks shares {sorted(shared)[:5]} with --eval-tracks: "
+                             "a checkpoint chosen on held-out tracks is not held out")
     if args.threads:
         torch.set_num_threads(args.threads)
     root = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="pd-learning-"))
     out, png = Path(args.out), Path(args.plot)
     settings = ("steps", "eval_interval", "eval_episodes", "train_tracks", "eval_tracks",
-                "difficulty", "device", "threads", "set", "sb3_set")
+                "pick_tracks", "difficulty", "device", "threads", "set", "sb3_set")
     results: dict[str, Any] = {
         "benchmark": "learning", "command": " ".join(["python", "benchmarks/learning.py", *argv]),
         "machine": machine(args.device), "started": time.strftime("%Y-%m-%d %H:%M:%S"),

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from learning_common import pick_score
 
 import pixeldrive
 
@@ -26,7 +27,21 @@ def summary(curve: list[dict[str, Any]]) -> dict[str, Any]:
             "final_lap_completion_rate": last["lap_completion_rate"],
             "final_mean_progress": last["mean_progress"],
             "final_speed_vs_expert": last["speed_vs_expert"],
-            "best_mean_progress": max(r["mean_progress"] or 0.0 for r in curve)}
+            "best_mean_progress": max(r["mean_progress"] or 0.0 for r in curve),
+            **picked(curve)}
+
+
+def picked(curve: list[dict[str, Any]]) -> dict[str, Any]:
+    """The held-out figures of the evaluation ranked best on the pick tracks (the run's
+    `checkpoints/best`: the first of equals, as the Trainer keeps it), if there were any."""
+    scored = [(score, i) for i, r in enumerate(curve) if (score := pick_score(r)) is not None]
+    if not scored:
+        return {}
+    best = curve[max(scored, key=lambda t: (t[0], -t[1]))[1]]
+    return {"picked_steps": best["steps"],
+            "picked_lap_completion_rate": best["lap_completion_rate"],
+            "picked_mean_progress": best["mean_progress"],
+            "picked_speed_vs_expert": best["speed_vs_expert"]}
 
 
 def fmt(v: Any, spec: str = ".3f") -> str:
@@ -38,7 +53,10 @@ def show(name: str, seed: int, r: dict[str, Any]) -> None:
           f"{fmt(r['updates'], '>7')} updates | progress {fmt(r['mean_progress'])} laps, laps "
           f"{fmt(r['lap_completion_rate'], '.0%')}, off-road {fmt(r['off_track_rate'], '.0%')}, "
           f"speed/expert {fmt(r['speed_vs_expert'], '.2f')}, return "
-          f"{fmt(r['mean_return'], '.1f')}", flush=True)
+          f"{fmt(r['mean_return'], '.1f')}" + (
+              f" | pick tracks: laps {fmt(r['pick_lap_completion_rate'], '.0%')}, return "
+              f"{fmt(r['pick_mean_return'], '.1f')}" if r.get("pick_mean_return") is not None
+              else ""), flush=True)
 
 
 def plot(results: dict[str, Any], path: Path) -> None:
@@ -83,8 +101,10 @@ def table(results: dict[str, Any]) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    t = Table(title="last evaluation on the held-out tracks, mean over seeds")
-    for col in ("entry", "seeds", "steps", "train h", "upd/s", "progress", "laps", "vs expert"):
+    t = Table(title="last evaluation on the held-out tracks, mean over seeds (picked laps: "
+              "held-out laps of the evaluation best on --pick-tracks)")
+    for col in ("entry", "seeds", "steps", "train h", "upd/s", "progress", "laps", "vs expert",
+                "picked laps"):
         t.add_column(col, justify="left" if col == "entry" else "right")
     for name, entry in results["entries"].items():
         sums = [r["summary"] for r in entry["seeds"].values() if r.get("summary")]
@@ -97,7 +117,8 @@ def table(results: dict[str, Any]) -> None:
                   fmt(mean("train_wall_s") and mean("train_wall_s") / 3600, ".2f"),
                   fmt(mean("updates_per_s"), ".1f"), fmt(mean("final_mean_progress")),
                   fmt(mean("final_lap_completion_rate"), ".0%"),
-                  fmt(mean("final_speed_vs_expert"), ".2f"))
+                  fmt(mean("final_speed_vs_expert"), ".2f"),
+                  fmt(mean("picked_lap_completion_rate"), ".0%"))
     Console().print(t)
 
 

@@ -89,3 +89,56 @@ def test_sb3_action_noise_takes_one_sigma_or_one_per_control() -> None:
     for bad in ([0.6, 0.1], -0.1):
         with pytest.raises(SystemExit, match="action_noise_sigma"):
             bench.sb3_action_noise(bad)
+
+
+@pytest.mark.timeout(300)
+def test_pick_tracks_choose_the_best_checkpoint_and_held_out_figures_report_it(
+        tmp_path: Path, capsys) -> None:
+    bench = load_script()
+    keep, out = tmp_path / "runs", tmp_path / "learning.json"
+    argv = ["--entries", "dqn,sb3-dqn", "--steps", "200", "--eval-interval", "100",
+            "--eval-episodes", "1", "--train-tracks", "oval", "--eval-tracks", "oval",
+            "--pick-tracks", "circle", "--threads", "1", "--keep", str(keep), "--out", str(out),
+            "--plot", str(tmp_path / "learning.png")]
+    for item in ("network.width=0.25", "network.features=64", "replay_memory.memory_size=1000",
+                 "start_training_at=50", "num_max_steps=60", "strategy.random_brake=0.1"):
+        argv += ["--set", item]
+    for item in ("buffer_size=1000", "learning_starts=50"):
+        argv += ["--sb3-set", item]
+    with pytest.raises(SystemExit, match="shares"):
+        bench.main([*argv, "--pick-tracks", "oval,circle"])
+    assert bench.main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "pick tracks: laps" in printed
+
+    result = json.loads(out.read_text())
+    assert result["settings"]["pick_tracks"] == "circle"
+    for name in ("dqn", "sb3-dqn"):
+        run = result["entries"][name]["seeds"]["0"]
+        assert [r["steps"] for r in run["curve"]] == [100, 200], name
+        for row in run["curve"]:
+            assert math.isfinite(row["pick_mean_return"]), name
+            assert 0.0 <= row["pick_lap_completion_rate"] <= 1.0, name
+        scores = [(r["pick_lap_completion_rate"], r["pick_mean_return"]) for r in run["curve"]]
+        chosen = run["curve"][scores.index(max(scores))]
+        assert run["summary"]["picked_steps"] == chosen["steps"], name
+        assert run["summary"]["picked_mean_progress"] == chosen["mean_progress"], name
+
+    # ours: evals.jsonl holds the held-out evaluations, picks.jsonl the pick ones, and
+    # `best` is the checkpoint of the best pick evaluation
+    from pixeldrive.checkpoint import read_meta, resolve_checkpoint
+    from pixeldrive.report import read_jsonl
+
+    run_dir = keep / "dqn" / "seed0"
+    evals, picks = read_jsonl(run_dir / "evals.jsonl"), read_jsonl(run_dir / "picks.jsonl")
+    assert [e["steps"] for e in evals] == [e["steps"] for e in picks] == [100, 200]
+    assert {e["per_episode"][0]["track_seed"] for e in evals} != \
+        {p["per_episode"][0]["track_seed"] for p in picks}
+    curve = result["entries"]["dqn"]["seeds"]["0"]["curve"]
+    assert [r["mean_return"] for r in curve] == [e["mean_return"] for e in evals]
+    assert [r["pick_mean_return"] for r in curve] == [p["mean_return"] for p in picks]
+    best = read_meta(resolve_checkpoint(run_dir / "best"))
+    assert best["counters"]["steps"] == result["entries"]["dqn"]["seeds"]["0"]["summary"][
+        "picked_steps"]
+    assert best["counters"]["best_eval"] == list(max(
+        (p["lap_completion_rate"], p["mean_return"]) for p in picks))
