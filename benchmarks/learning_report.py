@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import platform
 import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -119,7 +120,8 @@ def table(results: dict[str, Any]) -> None:
                   fmt(mean("final_lap_completion_rate"), ".0%"),
                   fmt(mean("final_speed_vs_expert"), ".2f"),
                   fmt(mean("picked_lap_completion_rate"), ".0%"))
-    Console().print(t)
+    # a log file gets the whole table, not one squeezed to 80 columns
+    Console(width=None if sys.stdout.isatty() else 140).print(t)
 
 
 def machine(device: str) -> dict[str, Any]:
