@@ -6,7 +6,7 @@ Both runs evaluate without exploration on the same held-out tracks with the true
 progress against the true-reward run's at the same step budget (target: at least 80 %).
 
     python benchmarks/estimated_reward_learning.py [--config ddpg-state] [--steps 20000]
-        [--difficulty easy] [--out benchmarks/results/estimated_reward_learning.json]
+        [--difficulty easy] [--set KEY=VALUE ...] [--out benchmarks/results/estimated_reward_learning.json]
 """
 
 from __future__ import annotations
@@ -18,6 +18,9 @@ import tempfile
 import time
 from pathlib import Path
 
+import yaml
+
+from pixeldrive.checkpoint import atomic_write_text
 from pixeldrive.config import load_config
 from pixeldrive.report import eval_curve
 from pixeldrive.train import Trainer
@@ -28,7 +31,7 @@ def run(preset: str, reward: str, args: argparse.Namespace, root: Path) -> dict:
         "total_steps": args.steps, "env.reward": reward, "env.difficulty": args.difficulty,
         "env.track_seeds": args.train_tracks, "env.eval_track_seeds": args.eval_tracks,
         "eval_interval": args.eval_interval, "evaluation_samples": args.eval_episodes,
-        "seed": args.seed, "num_threads": 1,
+        "seed": args.seed, "num_threads": 1, **args.overrides,
     })
     t = time.perf_counter()
     result = Trainer(cfg, root / f"{preset}-{reward}").train()
@@ -48,9 +51,14 @@ def main() -> None:
     ap.add_argument("--eval-interval", type=int, default=5_000)
     ap.add_argument("--eval-episodes", type=int, default=5)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="config override (YAML value), e.g. strategy.method=gaussian; repeatable")
     ap.add_argument("--keep", help="keep the run folders here")
     ap.add_argument("--out", default="benchmarks/results/estimated_reward_learning.json")
     args = ap.parse_args()
+    if bad := [i for i in args.set if "=" not in i]:
+        ap.error(f"--set expects KEY=VALUE, got {bad[0]!r}")
+    args.overrides = {k.strip(): yaml.safe_load(v) for k, v in (i.split("=", 1) for i in args.set)}
     root = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="pd-estrew-"))
     rows = [run(args.config, reward, args, root) for reward in ("torcs", "estimated")]
     for r in rows:
@@ -65,7 +73,8 @@ def main() -> None:
           f"{ratio:.2f} (target >= 0.80)")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"config": args.config, "steps": args.steps,
+    atomic_write_text(out, json.dumps({"config": args.config, "overrides": args.overrides,
+                               "steps": args.steps,
                                "difficulty": args.difficulty, "train_tracks": args.train_tracks,
                                "eval_tracks": args.eval_tracks, "runs": rows,
                                "progress_ratio": ratio, "target": 0.8}, indent=1))
