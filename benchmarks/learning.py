@@ -61,7 +61,10 @@ from learning_sb3 import SB3_ENTRIES, run_sb3, sb3_action_noise, sb3_kwargs  # n
 
 BN = {"network.batch_norm": True, "critic.batch_norm": True}
 OU = {"strategy.method": "ornstein_uhlenbeck", "strategy.theta": [0.6, 1.0, 1.0],
-      "strategy.mu": [0.0, 0.5, -0.1], "strategy.sigma": [0.3, 0.1, 0.05]}  # configs/ddpg-state.yaml
+      "strategy.mu": [0.0, 0.5, -0.1], "strategy.sigma": [0.3, 0.1, 0.05]}  # the seeds' OU noise
+# the seeds' start: the policy plus noise from the first step, the sim's own penalties
+SEEDS_START = {"strategy.random_start": False, "strategy.random_brake": None,
+               "saturation_penalty": 0.0, "env.offroad_penalty": 20.0, "env.stuck_penalty": 20.0}
 ENTRIES: dict[str, tuple[str, dict[str, Any], str]] = {  # name: (preset, overrides, what)
     "dqn": ("dqn", {}, "DQN over 1053 discrete controls, pixels"),
     "ddqn": ("ddqn", {}, "double DQN, pixels"),
@@ -72,6 +75,8 @@ ENTRIES: dict[str, tuple[str, dict[str, Any], str]] = {  # name: (preset, overri
     "ddpg-bn": ("ddpg", BN, "DDPG with batch norm in actor and critic"),
     "td3-bn": ("td3", BN, "TD3 with batch norm in actor and critic"),
     "ddpg-state-bn": ("ddpg-state", BN, "state DDPG with batch norm"),
+    "ddpg-state-seeds": ("ddpg-state", {**OU, **SEEDS_START},
+                         "state DDPG as the seeds ran it: OU noise, no random start"),
     "dqn-combined": ("dqn", {"replay_memory.mode": "combined"}, "DQN, combined replay"),
     "ddpg-combined": ("ddpg", {"replay_memory.mode": "combined"}, "DDPG, combined replay"),
     "td3-combined": ("td3", {"replay_memory.mode": "combined"}, "TD3, combined replay"),

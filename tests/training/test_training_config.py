@@ -256,10 +256,12 @@ def test_values_that_would_fail_later_are_refused_up_front(override, field):
 
 def test_ou_parameters_are_checked_where_they_are_written():
     with pytest.raises(ConfigError) as exc:
-        load_config("ddpg-state", {"strategy.theta": [3.0, 1.0, 1.0]})
+        load_config("ddpg-state", {"strategy.method": "ornstein_uhlenbeck",
+                                   "strategy.theta": [3.0, 1.0, 1.0]})
     assert exc.value.field == "strategy.theta"
     with pytest.raises(ConfigError) as exc:
-        load_config("ddpg-state", {"strategy.sigma": -0.1})
+        load_config("ddpg-state", {"strategy.method": "ornstein_uhlenbeck",
+                                   "strategy.sigma": -0.1})
     assert exc.value.field == "strategy.sigma"
 
 
