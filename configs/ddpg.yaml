@@ -32,7 +32,7 @@ training_interval: 4
 start_training_at: 5000
 evaluation_samples: 5
 eval_interval: 25000
-soft_target_update_rate: 0.001
+soft_target_update_rate: 0.005   # TD3's (the seeds' 0.001 with 1e-4 / 1e-3 laps no track by 50k)
 snapshot_interval: 50
 replay_memory:
   mode: buffer
@@ -48,8 +48,8 @@ strategy:
   sigma: [0.6, 0.3, 0.05]   # wide on steer, so the critic sees every angle the actor may try
   random_start: true        # uniform controls until the first update...
   random_brake: 0.1         # ...with the brake pressed one time in ten
-actor_optimizer: {optimizer: adam, learning_rate: 0.0001}
-critic_optimizer: {optimizer: adam, learning_rate: 0.001}
+actor_optimizer: {optimizer: adam, learning_rate: 0.0003}
+critic_optimizer: {optimizer: adam, learning_rate: 0.0003}
 loss: mse
 clip_grad_norm: 10.0
 saturation_penalty: 1.0     # keeps the actor out of tanh/sigmoid saturation (full lock)
