@@ -52,7 +52,7 @@ import torch
 from pixeldrive.checkpoint import CheckpointError, atomic_write_text, read_meta, resolve_checkpoint
 from pixeldrive.config import parse_seed_list
 from pixeldrive.report import read_jsonl
-from pixeldrive.train import Trainer, load_run_config
+from pixeldrive.train import Trainer, load_run_config, truncate_jsonl
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from learning_common import curve_row, parse_sets, train_config  # noqa: E402
@@ -99,10 +99,9 @@ class ReportingTrainer(Trainer):
                  pick_seeds: list[int] | None = None) -> None:
         super().__init__(cfg, run_dir, resume=resume)
         self.on_eval, self.pick_seeds, self._log_as = on_eval, pick_seeds, None
-        picks = run_dir / "picks.jsonl"
-        if resume and picks.exists():  # as the Trainer does with evals.jsonl
-            rows = [r for r in read_jsonl(picks) if r["steps"] <= self.counters.steps]
-            atomic_write_text(picks, "".join(json.dumps(r) + "\n" for r in rows))
+        if resume:  # as the Trainer does with evals.jsonl
+            steps = self.counters.steps
+            truncate_jsonl(run_dir / "picks.jsonl", lambda r: r["steps"] <= steps)
 
     def _log(self, name: str, row: dict[str, Any]) -> None:
         super()._log(self._log_as or name, row)

@@ -100,7 +100,7 @@ def build_agent(cfg: TrainConfig, env, device: str) -> Agent:
                       np.random.default_rng([cfg.seed, 1]))
 
 
-def _truncate_jsonl(path: Path, keep: Callable[[dict], bool]) -> None:
+def truncate_jsonl(path: Path, keep: Callable[[dict], bool]) -> None:
     """Drop a torn last line (after kill -9) and lines past the checkpoint being resumed."""
     if not path.exists():
         return
@@ -256,8 +256,8 @@ class Trainer:
         self.last_eval = meta.get("last_eval")
         self.start_training_at = self.counters.steps + self.cfg.start_training_at
         episodes, steps = self.counters.episodes, self.counters.steps
-        _truncate_jsonl(self.run_dir / "episodes.jsonl", lambda r: r["episode"] < episodes)
-        _truncate_jsonl(self.run_dir / "evals.jsonl", lambda r: r["steps"] <= steps)
+        truncate_jsonl(self.run_dir / "episodes.jsonl", lambda r: r["episode"] < episodes)
+        truncate_jsonl(self.run_dir / "evals.jsonl", lambda r: r["steps"] <= steps)
 
     # -- logging ----------------------------------------------------------------------------
     def _log(self, name: str, row: dict[str, Any]) -> None:
