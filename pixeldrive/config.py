@@ -187,6 +187,8 @@ class OptimizerConfig(_Strict):
     optimizer: Literal["adam", "adamw", "rmsprop", "sgd"] = "adam"
     learning_rate: float = Field(1e-4, gt=0.0, le=1.0)
     weight_decay: float = Field(0.0, ge=0.0)
+    # linear decay from learning_rate at the first update to this at total_steps; None: constant
+    final_learning_rate: float | None = Field(None, gt=0.0, le=1.0)
 
 
 class DemonstrationConfig(_Strict):

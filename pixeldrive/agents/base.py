@@ -172,6 +172,19 @@ class Agent(ABC):
             net.train(was_training)
         return np.concatenate(out) if out else np.zeros((0,) if self.discrete else (0, 3))
 
+    def anneal_learning_rates(self, progress: float) -> None:
+        """Set each optimizer whose config has a `final_learning_rate` to the linear blend of
+        its two rates at `progress` (0: the first update, 1: the run's last step)."""
+        configs = self.cfg.optimizers()
+        t = min(max(progress, 0.0), 1.0)
+        for name, optimizer in self.optimizers().items():
+            c = configs.get(name)
+            if c is None or c.final_learning_rate is None:
+                continue
+            lr = c.learning_rate + (c.final_learning_rate - c.learning_rate) * t
+            for group in optimizer.param_groups:
+                group["lr"] = lr
+
     def train_mode(self, training: bool) -> None:
         for name, m in self.modules().items():
             if not name.startswith("target"):

@@ -269,3 +269,48 @@ def test_kill_9_leaves_a_resumable_run(tmp_path: Path, run_dir: Path) -> None:
     report = json.loads((run_dir / "report.json").read_text())
     assert report["episodes"] == result["episodes"]
     assert resolve_checkpoint(run_dir).name == f"step-{result['steps']:09d}"
+
+
+def _record_learning_rates(trainer: Trainer) -> list[tuple[int, float, float]]:
+    """(env step, actor lr, critic lr) at every update the trainer makes."""
+    seen: list[tuple[int, float, float]] = []
+    agent, update = trainer.agent, trainer.agent.update
+
+    def recording(batch):
+        seen.append((trainer.counters.steps, agent.actor_optimizer.param_groups[0]["lr"],
+                     agent.critic_optimizer.param_groups[0]["lr"]))
+        return update(batch)
+
+    agent.update = recording
+    return seen
+
+
+def test_final_learning_rate_decays_linearly_to_the_last_step_and_across_a_resume(
+        run_dir: Path) -> None:
+    cfg = make_config("td3", total_steps=60, start_training_at=20, evaluation_samples=0,
+                      **{"actor_optimizer.final_learning_rate": 1e-4})
+    trainer = Trainer(cfg, run_dir)
+    seen = _record_learning_rates(trainer)
+    trainer.train()
+    assert len(seen) > 20
+    for steps, actor_lr, critic_lr in seen:
+        assert actor_lr == pytest.approx(1e-3 - 9e-4 * (steps - 20) / 40)
+        assert critic_lr == 1e-3  # no final_learning_rate: constant
+    assert seen[-1][0] == 60 and seen[-1][1] == pytest.approx(1e-4)
+
+    # a larger budget at resume stretches the decay: the rate at step s is the new budget's
+    trainer = Trainer(load_run_config(run_dir).model_copy(update={"total_steps": 100}), run_dir,
+                      resume=True)
+    seen = _record_learning_rates(trainer)
+    trainer.train()
+    assert seen and seen[0][0] > 60
+    for steps, actor_lr, _ in seen:
+        assert actor_lr == pytest.approx(1e-3 - 9e-4 * (steps - 20) / 80)
+    assert seen[-1][1] == pytest.approx(1e-4)
+
+
+def test_final_learning_rate_is_checked_like_learning_rate() -> None:
+    with pytest.raises(ValueError, match="final_learning_rate"):
+        make_config("dqn", **{"optimizer.final_learning_rate": 0.0})
+    cfg = make_config("dqn", **{"optimizer.final_learning_rate": 1e-5})
+    assert cfg.optimizers()["q"].final_learning_rate == 1e-5
