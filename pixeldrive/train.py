@@ -363,13 +363,16 @@ class Trainer:
                             self._tick(session_start, c.steps - steps_at_start)
                         if stop.requested or c.steps >= cfg.total_steps:
                             break  # the final save below marks a pending best
-                        if self._best_pending:
+                        if self._best_pending and not done:  # (at an episode's end: below)
                             self.save()
                     c.wall_time = self.elapsed()
                     if done:  # an episode cut short by a stop request is not counted
                         self._end_episode(ep_return, ep_steps, c.steps - ep_start, info)
-                        if c.episodes % cfg.snapshot_interval == 0 and not self._done():
-                            self.save()  # (at the end, the final save below writes it)
+                        # one save for a best and a snapshot at the same step; at the end, the
+                        # final save below writes it
+                        if (self._best_pending or c.episodes % cfg.snapshot_interval == 0) \
+                                and not self._done():
+                            self.save()
             finally:
                 c.stop_reason = stop.requested or self._done() or "interrupted"
                 if cfg.eval_interval == 0 or self.last_eval is None or \

@@ -382,9 +382,13 @@ def test_training_keeps_keep_checkpoints_and_the_best(
     ScriptedEvals(cfg, run_dir, scores=[(1.0, 9.0)] + [(0.0, 0.0)] * 4).train()
     assert len(saved) > 4 and saved[0] < "step-000000021"
     assert saved.count("step-000000100") == 1  # the last episode's snapshot is the final save
+    # an evaluation at an episode's end that is the best and a snapshot: one save, and the
+    # checkpoint counts the episode that ended
+    assert len(saved) == len(set(saved))
     names = sorted(p.name for p in (run_dir / "checkpoints").glob("step-*"))
     best = resolve_checkpoint(run_dir / "best")
     assert best.name <= "step-000000021" and best.name in saved
+    assert read_meta(best)["counters"]["episodes"] == read_meta(best)["counters"]["steps"] // 20
     assert names == sorted({best.name, *saved[-2:]})
     assert resolve_checkpoint(run_dir).name == "step-000000100"
     fully_loads(best)
