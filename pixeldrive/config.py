@@ -40,9 +40,10 @@ class _Strict(BaseModel):
 def parse_seed_list(value: int | str | list[int]) -> list[int | str]:
     """`7`, `"0-49"`, `"1,5,9"`, `"0-9,20-29"`, `"oval"` or a list of ints → track seeds.
 
-    Named tracks (circle, oval, classic) may stand among the seeds.
+    Named tracks (circle, oval, classic) may stand among the seeds, and `m` before a seed, a
+    range or a name gives the mirrored tracks (right-hand corners): `"0-49,m0-49"`.
     """
-    from .sim.track import NAMED_TRACKS
+    from .sim.track import MIRROR_PREFIX, NAMED_TRACKS
 
     if isinstance(value, bool):
         raise ValueError("track seeds must be integers, not a boolean")
@@ -60,6 +61,9 @@ def parse_seed_list(value: int | str | list[int]) -> list[int | str]:
             continue
         if part in NAMED_TRACKS:
             out.append(part)
+        elif part.startswith(MIRROR_PREFIX) and ((rest := part[len(MIRROR_PREFIX):])[:1].isdigit()
+                                                 or rest in NAMED_TRACKS):
+            out.extend(f"{MIRROR_PREFIX}{t}" for t in parse_seed_list(rest))
         elif "-" in part[1:]:
             lo, hi = part.split("-", 1) if not part.startswith("-") else part.rsplit("-", 1)
             a, b = int(lo), int(hi)
@@ -142,6 +146,9 @@ class ReplayConfig(_Strict):
     n_step: int = Field(1, ge=1, le=20)
     # pixels of random shift applied to every sampled image stack (DrQ); 0 = off
     random_shift: int = Field(0, ge=0, le=16)
+    # half of every batch as its left-right mirror image (frames flipped, steer reflected): the
+    # sim's tracks all turn left, and a mirrored transition teaches the right-hand corner
+    random_flip: bool = False
 
 
 class StrategyConfig(_Strict):
@@ -314,6 +321,9 @@ class TrainConfig(_Strict):
             fail("env.reward", "the estimator reads perspective views; use the chase or driver "
                  "camera")
         rm = self.replay_memory
+        if rm.random_flip and self.env.obs_type == "state":
+            fail("replay_memory.random_flip", "mirroring flips image pixels; the state "
+                 "observation has none (set obs_type: pixels or random_flip: false)")
         if rm.random_shift and self.env.obs_type == "state":
             fail("replay_memory.random_shift", "shifts move image pixels; the state observation "
                  "has none (set it to 0)")

@@ -83,7 +83,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                     "`pretrained` (required for --source sim)")
     pl.add_argument("--episodes", type=int, default=1,
                     help="episodes to drive (--source screen: 0 runs until Ctrl-C)")
-    pl.add_argument("--track-seed", type=track_arg, default=1000)
+    pl.add_argument("--track-seed", type=track_arg, default=1000,
+                    help="a seed, a named track (oval), or either with m before it for its mirror "
+                         "image (m1005: right-hand corners) (default: 1000)")
     pl.add_argument("--video", metavar="PATH")
     pl.add_argument("--device", default="cpu")
     from ..play_screen import add_screen_arguments
@@ -245,7 +247,7 @@ def run_play(args: argparse.Namespace) -> int:
     set_threads(args.torch_threads)
     cfg, agent, ckpt = load_agent(args.checkpoint, args.device)
     env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True,
-                   track_seeds=[args.track_seed] if isinstance(args.track_seed, int) else None,
+                   track_seeds=[args.track_seed],
                    render_mode="rgb_array" if args.video else None)
     writer = None
     if args.video:

@@ -18,6 +18,7 @@ import numpy as np
 ROAD_WIDTH_M = 10.0  # two 5 m lanes
 DIFFICULTIES = ("easy", "normal", "hard")
 NAMED_TRACKS = ("circle", "oval", "classic")
+MIRROR_PREFIX = "m"  # "m1005": track 1005 mirrored, its corners turned the other way
 
 
 @dataclass(frozen=True)
@@ -325,8 +326,26 @@ def named_track(name: str) -> Track:
     raise ValueError(f"unknown track name {name!r}; named tracks are {NAMED_TRACKS}")
 
 
+def mirror_track(track: Track) -> Track:
+    """`track` reflected left to right (x → −x) and driven the same way round: every left
+    corner becomes a right one. The generator's loops all run counter-clockwise, so without
+    mirrored tracks an agent never meets a right-hand corner."""
+    return Track(track.points * np.array([-1.0, 1.0]), track.half_width,
+                 name=MIRROR_PREFIX + track.name, seed=track.seed, difficulty=track.difficulty)
+
+
+@lru_cache(maxsize=64)
+def _mirrored(track: str, difficulty: str) -> Track:
+    return mirror_track(get_track(track, difficulty))
+
+
 def get_track(track: int | str, difficulty: str = "normal") -> Track:
-    """A track by seed (int, or a digit string) or by name."""
+    """A track by seed (int, or a digit string) or by name; `m` before either (`"m1005"`,
+    `"mclassic"`) gives its mirror image (see `mirror_track`)."""
+    if isinstance(track, str) and track.startswith(MIRROR_PREFIX):
+        rest = track[len(MIRROR_PREFIX):]
+        if rest.isdigit() or rest in NAMED_TRACKS:
+            return _mirrored(rest, difficulty)
     if isinstance(track, str) and not track.lstrip("-").isdigit():
         return named_track(track)
     return generate_track(int(track), difficulty)

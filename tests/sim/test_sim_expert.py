@@ -1,7 +1,16 @@
 import numpy as np
 import pytest
 
-from pixeldrive.sim import CarParams, Expert, RaceSim, expert_lap, generate_track, named_track
+from pixeldrive.envs.race import RaceEnv
+from pixeldrive.sim import (
+    CarParams,
+    Expert,
+    RaceSim,
+    expert_lap,
+    generate_track,
+    get_track,
+    named_track,
+)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3, 11])
@@ -45,3 +54,30 @@ def test_car_understeers_when_too_fast_for_a_corner():
         fast.step(-0.3, 1.0, 0.0)  # left, more than this R = 100 m circle needs: past the grip
     assert fast.car.sliding
     assert fast.track_pos < -1.0  # ran wide (outwards, to the right of a left-hand circle)
+
+
+def test_the_expert_laps_a_mirrored_track_as_it_laps_the_original():
+    lap, mirrored = expert_lap(get_track(1001)), expert_lap(get_track("m1001"))
+    assert lap["completed"] and mirrored["completed"]
+    assert mirrored["lap_time"] == pytest.approx(lap["lap_time"], rel=0.01)
+
+
+def test_the_env_on_a_mirrored_track_is_the_original_mirrored_step_by_step():
+    runs = []
+    for track in (1001, "m1001"):
+        env = RaceEnv(track_seed=track)
+        env.reset(seed=0)
+        expert = Expert(env.sim.track, env.sim.params)
+        rows = []
+        for _ in range(80):  # through the first corner, 75 m from the grid
+            action = expert.act(env.sim)
+            _, reward, _, _, info = env.step(list(action))
+            rows.append((action[0], reward, info["laps_done"], info["track_pos"], info["track_seed"]))
+        runs.append(rows)
+    assert min(r[0] for r in runs[0]) < -0.3  # steer −1 is full left: it took a left corner
+    for (steer, reward, laps, pos, seed), (m_steer, m_reward, m_laps, m_pos, m_seed) in zip(
+            *runs, strict=True):
+        assert (seed, m_seed) == (1001, "m1001")
+        assert m_steer == pytest.approx(-steer, abs=1e-6)
+        assert (m_reward, m_laps) == pytest.approx((reward, laps), abs=1e-6)
+        assert m_pos == pytest.approx(-pos, abs=1e-6)

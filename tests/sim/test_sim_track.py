@@ -89,3 +89,29 @@ def test_get_track_accepts_names_and_seeds_and_rejects_unknown():
         get_track("moon")
     with pytest.raises(ValueError, match="difficulty"):
         generate_track(1, "insane")
+
+
+def test_a_mirrored_track_turns_the_other_way_with_the_same_corners():
+    track, mirror = get_track(1005), get_track("m1005")
+    assert mirror is get_track("m1005")  # cached like the original
+    assert mirror.length == pytest.approx(track.length)
+    assert np.allclose(mirror.curvature, -track.curvature)
+    # the generator's loops run counter-clockwise: left corners only, and right ones mirrored
+    assert (track.curvature > 1 / 60).any() and not (track.curvature < -1 / 60).any()
+    assert (mirror.curvature < -1 / 60).any() and not (mirror.curvature > 1 / 60).any()
+    assert [r for _, r in mirror.corners()] == pytest.approx([r for _, r in track.corners()])
+    assert mirror.seed == 1005 and mirror.name == "m" + track.name
+    assert get_track("moval").curvature.min() < 0 < get_track("oval").curvature.max()
+    with pytest.raises(ValueError, match="unknown track name 'moon'"):
+        get_track("moon")
+
+
+def test_track_seed_lists_take_mirrored_seeds_ranges_and_names():
+    from pixeldrive.config import parse_seed_list
+
+    assert parse_seed_list("3-4,m7-8,m2,moval,oval") == [3, 4, "m7", "m8", "m2", "moval",
+                                                        "oval"]
+    with pytest.raises(ValueError):
+        parse_seed_list("moon")
+    with pytest.raises(ValueError, match="backwards"):
+        parse_seed_list("m9-8")
