@@ -47,6 +47,7 @@ from .checkpoint import (
 )
 from .config import TrainConfig, dump_config, parse_seed_list, validate_config
 from .envs.factory import make_env
+from .envs.wrappers import mirror_action
 from .evaluate import evaluate
 
 
@@ -135,7 +136,8 @@ class Trainer:
             action_shape=() if cfg.discrete else space.shape,
             action_dtype=np.int64 if cfg.discrete else np.float32, mode=rm.mode,
             seed=cfg.seed, n_step=rm.n_step, gamma=cfg.discount_factor,
-            random_shift=rm.random_shift)
+            random_shift=rm.random_shift,
+            mirror_action=mirror_action(self.env, cfg.discrete) if rm.random_flip else None)
         self.counters = Counters()
         self._session_start: float | None = None  # set while train() runs
         self._wall_at_start = 0.0

@@ -28,7 +28,7 @@ Vector observations, shape (D,), are stored as they are, obs and next_obs each.
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 import numpy as np
@@ -94,6 +94,7 @@ class ReplayMemory:
         gamma: float = 0.99,
         frame_capacity: int | None = None,
         random_shift: int = 0,
+        mirror_action: Callable[[np.ndarray], np.ndarray] | None = None,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
@@ -117,6 +118,10 @@ class ReplayMemory:
             raise ValueError(f"random_shift must be ≥ 0 pixels and needs image observations, "
                              f"got {random_shift} for observations of shape {self.obs_shape}")
         self.random_shift = int(random_shift)
+        if mirror_action is not None and len(self.obs_shape) != 3:
+            raise ValueError(f"mirroring flips image pixels, observations of shape "
+                             f"{self.obs_shape} are not images")
+        self.mirror_action = mirror_action
         # its own stream: shifting leaves the sampled indices as they would be without it
         self._shift_rng = np.random.default_rng(None if seed is None else seed + 7919)
 
@@ -303,21 +308,35 @@ class ReplayMemory:
             # markedly faster than two. The halves are disjoint, so neither aliases the other.
             ids = np.concatenate([obs_ids, next_ids], axis=1) % self.frame_capacity
             frames = self._frames[ids]
+            actions = self._actions[slots]
+            if self.mirror_action is not None:
+                frames, actions = self._mirrored(frames, actions)
             if self.random_shift:
                 frames = self._shifted(frames)
             obs, next_obs = frames[:, : self.stack], frames[:, self.stack :]
         else:
             obs = self._obs[slots]
             next_obs = self._next_obs[last_slots]
+            actions = self._actions[slots]
         return Batch(
             obs=obs,
-            actions=self._actions[slots],
+            actions=actions,
             rewards=rewards,
             next_obs=next_obs,
             terminated=terminated.astype(np.float32),
             discounts=discounts,
             indices=indices,
         )
+
+    def _mirrored(self, frames: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Half the transitions, drawn at random, as their left-right mirror image: obs and
+        next_obs flipped together, the action through `mirror_action`. Valid where the world
+        is mirror-symmetric, as the sim is: the mirrored transition is one it could produce."""
+        flip = self._shift_rng.random(len(frames)) < 0.5
+        # both are fresh arrays from fancy indexing: changing them leaves the memory as it was
+        frames[flip] = frames[flip][..., ::-1]
+        actions[flip] = self.mirror_action(actions[flip])
+        return frames, actions
 
     def _shifted(self, frames: np.ndarray) -> np.ndarray:
         """Every stack moved by its own random whole-pixel offset of up to `random_shift` in x

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
@@ -47,6 +49,15 @@ class DiscretizeControls(gym.ActionWrapper):
         i_a = int(np.abs(self.accel_levels - c[1]).argmin())
         i_b = int(np.abs(self.brake_levels - c[2]).argmin())
         return (i_s * self.shape[1] + i_a) * self.shape[2] + i_b
+
+
+    def mirrored_indices(self) -> np.ndarray:
+        """For every index, the index of the same pedals with the steer level reflected (full
+        left ↔ full right): how a left-right mirror image of the scene maps the actions."""
+        n_steer = self.shape[0]
+        i = np.arange(len(self.table))
+        i_steer, rest = np.divmod(i, self.shape[1] * self.shape[2])
+        return (n_steer - 1 - i_steer) * self.shape[1] * self.shape[2] + rest
 
 
 class Discretize1053(DiscretizeControls):
@@ -135,3 +146,19 @@ class RandomBrakeSampling(gym.Wrapper):
             raise ValueError(f"RandomBrakeSampling: the env's action space is "
                              f"{env.action_space}, not Discrete({len(weights)}) of {levels}")
         self.action_space = WeightedDiscrete(weights, seed=seed)
+
+
+def mirror_action(env: gym.Env, discrete: bool) -> Callable[[np.ndarray], np.ndarray]:
+    """How actions of `env` map under a left-right mirror image: steer negated, or for a
+    discrete grid, each index to the one with the steer level reflected."""
+    if not discrete:
+        sign = np.array([-1.0, 1.0, 1.0], np.float32)
+        return lambda actions: actions * sign
+    grid = env
+    while not isinstance(grid, DiscretizeControls):
+        if not isinstance(grid, gym.Wrapper):
+            raise TypeError("a discrete env without a DiscretizeControls wrapper: its actions "
+                            "have no known mirror image")
+        grid = grid.env
+    table = grid.mirrored_indices()
+    return lambda actions: table[actions]

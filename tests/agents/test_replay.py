@@ -479,14 +479,14 @@ def test_batch_to_torch_keeps_dtypes():
     assert tensors["indices"].dtype == torch.int64
 
 
-def _filled(shift: int, seed: int = 0) -> ReplayMemory:
+def _filled(shift: int, seed: int = 0, **kwargs) -> ReplayMemory:
     rng = np.random.default_rng(5)
-    m = ReplayMemory(200, (3, 24, 24), (3,), np.float32, seed=seed, random_shift=shift)
+    m = ReplayMemory(200, (3, 24, 24), (3,), np.float32, seed=seed, random_shift=shift, **kwargs)
     o = rng.integers(0, 255, (3, 24, 24), dtype=np.uint8)
     for t in range(150):
         n = np.roll(o, -1, 0).copy()
         n[-1] = rng.integers(0, 255, (24, 24), dtype=np.uint8)
-        m.add(o, np.zeros(3, np.float32), 0.0, n, False, t % 40 == 39)
+        m.add(o, rng.uniform(-1, 1, 3).astype(np.float32), 0.0, n, False, t % 40 == 39)
         o = n
     return m
 
@@ -521,3 +521,45 @@ def test_random_shift_needs_images():
         ReplayMemory(10, (5,), (3,), np.float32, random_shift=2)
     with pytest.raises(ValueError, match="random_shift"):
         ReplayMemory(10, (3, 24, 24), (3,), np.float32, random_shift=-1)
+
+
+def test_random_flip_mirrors_half_the_transitions_frames_and_action_together():
+    flip_steer = np.array([-1.0, 1.0, 1.0], np.float32)
+    plain = _filled(0)
+    mirrored = _filled(0, mirror_action=lambda a: a * flip_steer)
+    flipped = 0
+    for _ in range(10):
+        a, b = plain.sample(32), mirrored.sample(32)
+        assert np.array_equal(a.indices, b.indices) and np.array_equal(a.rewards, b.rewards)
+        for i in range(32):
+            if np.array_equal(b.obs[i], a.obs[i]):
+                assert np.array_equal(b.next_obs[i], a.next_obs[i])
+                assert np.array_equal(b.actions[i], a.actions[i])
+            else:  # the transition's mirror image: both stacks flipped, the steer reflected
+                flipped += 1
+                assert np.array_equal(b.obs[i], a.obs[i][..., ::-1])
+                assert np.array_equal(b.next_obs[i], a.next_obs[i][..., ::-1])
+                assert np.array_equal(b.actions[i], a.actions[i] * flip_steer)
+    assert 100 < flipped < 220  # about half of 320
+    # the memory itself is untouched: it samples what the plain one does without mirroring
+    mirrored.mirror_action = None
+    assert np.array_equal(mirrored._gather(a.indices).obs, plain._gather(a.indices).obs)
+    assert np.array_equal(mirrored._gather(a.indices).actions, plain._gather(a.indices).actions)
+    with pytest.raises(ValueError, match="not images"):
+        ReplayMemory(10, (5,), (3,), np.float32, mirror_action=lambda a: a)
+
+
+def test_a_discrete_grid_mirrors_each_index_to_the_reflected_steer_level():
+    import gymnasium as gym
+
+    from pixeldrive.envs.wrappers import DiscretizeControls, Discretize1053, mirror_action
+
+    grid = Discretize1053(gym.make("pixeldrive/Race-v0", track_seed="oval"))
+    mirrored = grid.mirrored_indices()
+    assert np.array_equal(grid.table[mirrored], grid.table * np.array([-1, 1, 1], np.float32))
+    assert np.array_equal(mirrored[mirrored], np.arange(1053))
+    assert grid.table[mirrored[0]].tolist() == [1.0, 0.0, 0.0]  # full left → full right
+    wrapped = gym.wrappers.TimeLimit(DiscretizeControls(grid.env, 5, 3, 1), 10)
+    assert mirror_action(wrapped, discrete=True)(np.array([0, 1, 14])).tolist() == [12, 13, 2]
+    with pytest.raises(TypeError, match="DiscretizeControls"):
+        mirror_action(grid.env, discrete=True)

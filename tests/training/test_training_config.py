@@ -75,6 +75,7 @@ BAD_OVERRIDES = [
     ("dqn", {"replay_memory.sample_size": 200, "replay_memory.memory_size": 100},
      "replay_memory.sample_size"),
     ("ddpg-state", {"replay_memory.random_shift": 4}, "replay_memory.random_shift"),
+    ("ddpg-state", {"replay_memory.random_flip": True}, "replay_memory.random_flip"),
     ("ddpg", {"strategy.random_brake": 0.1, "strategy.random_start": False},
      "strategy.random_brake"),
     ("td3", {"strategy.random_brake": 0.1, "strategy.random_start": False}, "strategy.random_brake"),

@@ -90,3 +90,20 @@ def test_each_algorithm_learns_the_bar_side_task(algorithm: str, run_dir) -> Non
     ev = result["last_eval"]
     assert ev["episodes"] == 2 and ev["steps"] == STEPS
     assert ev["mean_return"] >= 0.6 * EPISODE_STEPS
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("algorithm", ["d3qn", "td3"])
+def test_random_flip_still_learns_the_mirror_symmetric_bar_task(algorithm: str, run_dir) -> None:
+    """The bar task is its own mirror image (bar on the left, steer left); half of each batch
+    flipped with a wrongly mapped action would teach the opposite side half the time."""
+    cfg = make_config(algorithm, total_steps=STEPS, start_training_at=START,
+                      discount_factor=GAMMA, evaluation_samples=0,
+                      **{"strategy.epsilon_decay": 1.0 / 400, "replay_memory.random_flip": True})
+    trainer = Trainer(cfg, run_dir)
+    assert trainer.replay.mirror_action is not None
+    trainer.train()
+    loaded_cfg, agent, _ = load_agent(str(run_dir))
+    accuracy = greedy_accuracy(steer_of(loaded_cfg, agent), n=300, stack=cfg.env.stack,
+                               size=cfg.env.size)
+    assert accuracy >= 0.9, f"{algorithm}: greedy accuracy {accuracy:.2f} on fresh frames"
