@@ -552,7 +552,7 @@ def test_random_flip_mirrors_half_the_transitions_frames_and_action_together():
 def test_a_discrete_grid_mirrors_each_index_to_the_reflected_steer_level():
     import gymnasium as gym
 
-    from pixeldrive.envs.wrappers import DiscretizeControls, Discretize1053, mirror_action
+    from pixeldrive.envs.wrappers import Discretize1053, DiscretizeControls, mirror_action
 
     grid = Discretize1053(gym.make("pixeldrive/Race-v0", track_seed="oval"))
     mirrored = grid.mirrored_indices()
