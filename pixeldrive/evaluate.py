@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 
 from .sim import expert_lap, get_track
+from .sim.track import MIRROR_PREFIX
 
 
 @lru_cache(maxsize=256)
@@ -48,13 +49,25 @@ def evaluate(env: gym.Env, act: Callable[[np.ndarray], Any], episodes: int,
             row["speed_vs_expert"] = row["mean_speed"] / ref if ref > 0 else 0.0
         rows.append(row)
 
+    result = {**summarize(rows), "per_episode": rows}
+    # tracks both ways round: the figures of each direction too, as one mean hides a policy
+    # that only turns one way
+    mirrored = [r for r in rows if str(r["track_seed"]).startswith(MIRROR_PREFIX)]
+    if mirrored and len(mirrored) < len(rows):
+        result["by_direction"] = {
+            "as_generated": summarize([r for r in rows if r not in mirrored]),
+            "mirrored": summarize(mirrored)}
+    return result
+
+
+def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The means over evaluation episodes (rows as `evaluate` makes them)."""
     def mean(key: str) -> float | None:
         vals = [r[key] for r in rows if key in r]
         return float(np.mean(vals)) if vals else None  # None, not NaN: strict JSON has no NaN
 
     return {
-        "episodes": episodes, "mean_return": mean("return"), "mean_progress": mean("progress"),
+        "episodes": len(rows), "mean_return": mean("return"), "mean_progress": mean("progress"),
         "lap_completion_rate": mean("lap_completed"), "mean_speed": mean("mean_speed"),
         "off_track_rate": mean("off_track"), "speed_vs_expert": mean("speed_vs_expert"),
-        "per_episode": rows,
     }

@@ -214,6 +214,11 @@ def run_eval(args: argparse.Namespace) -> int:
             shown = f"{value:.3f}" if isinstance(value, float) else "n/a" if value is None \
                 else str(value)
             console.print(f"{k:>20}: {shown}")
+        for name, part in result.get("by_direction", {}).items():
+            console.print(f"{name:>20}: {part['episodes']} episodes, laps "
+                          f"{part['lap_completion_rate']:.0%}, progress "
+                          f"{part['mean_progress']:.3f}, speed vs expert "
+                          f"{part['speed_vs_expert'] or 0:.2f}")
     return 0
 
 

@@ -81,3 +81,19 @@ def test_the_env_on_a_mirrored_track_is_the_original_mirrored_step_by_step():
         assert m_steer == pytest.approx(-steer, abs=1e-6)
         assert (m_reward, m_laps) == pytest.approx((reward, laps), abs=1e-6)
         assert m_pos == pytest.approx(-pos, abs=1e-6)
+
+
+def test_evaluate_reports_each_direction_when_tracks_run_both_ways():
+    from pixeldrive.evaluate import evaluate, summarize
+
+    env = RaceEnv(track_seed=0, max_steps=25)
+    act = lambda obs: [0.2, 1.0, 0.0]  # noqa: E731 - a gentle right from the grid
+    result = evaluate(env, act, 3, track_seeds=[1001, "m1001", 1002])
+    assert [r["track_seed"] for r in result["per_episode"]] == [1001, "m1001", 1002]
+    parts = result["by_direction"]
+    rows = result["per_episode"]
+    assert parts["as_generated"] == summarize([rows[0], rows[2]])
+    assert parts["mirrored"] == summarize([rows[1]])
+    # 25 steps from the grid stay on the start straight, which a mirror image leaves as it was
+    assert parts["mirrored"]["mean_progress"] == pytest.approx(rows[0]["progress"])
+    assert "by_direction" not in evaluate(env, act, 2, track_seeds=[1001, 1002])
