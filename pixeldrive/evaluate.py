@@ -52,11 +52,11 @@ def evaluate(env: gym.Env, act: Callable[[np.ndarray], Any], episodes: int,
     result = {**summarize(rows), "per_episode": rows}
     # tracks both ways round: the figures of each direction too, as one mean hides a policy
     # that only turns one way
-    mirrored = [r for r in rows if str(r["track_seed"]).startswith(MIRROR_PREFIX)]
-    if mirrored and len(mirrored) < len(rows):
+    is_mirrored = [str(r["track_seed"]).startswith(MIRROR_PREFIX) for r in rows]
+    if 0 < sum(is_mirrored) < len(rows):
         result["by_direction"] = {
-            "as_generated": summarize([r for r in rows if r not in mirrored]),
-            "mirrored": summarize(mirrored)}
+            "as_generated": summarize([r for r, m in zip(rows, is_mirrored, strict=True) if not m]),
+            "mirrored": summarize([r for r, m in zip(rows, is_mirrored, strict=True) if m])}
     return result
 
 

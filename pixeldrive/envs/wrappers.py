@@ -50,7 +50,6 @@ class DiscretizeControls(gym.ActionWrapper):
         i_b = int(np.abs(self.brake_levels - c[2]).argmin())
         return (i_s * self.shape[1] + i_a) * self.shape[2] + i_b
 
-
     def mirrored_indices(self) -> np.ndarray:
         """For every index, the index of the same pedals with the steer level reflected (full
         left ↔ full right): how a left-right mirror image of the scene maps the actions."""
