@@ -60,9 +60,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dagger-episodes", type=int, default=20,
                     help="episodes the agent drives per round, labelled by the expert")
     ap.add_argument("--updates", type=int, default=4000, help="cloning updates per agent")
-    ap.add_argument("--train-tracks", default="0-49")
-    ap.add_argument("--eval-tracks", default="1000-1019")
-    ap.add_argument("--eval-episodes", type=int, default=20)
+    # both ways round (m: mirrored, right-hand corners), as the shipped agent was made
+    ap.add_argument("--train-tracks", default="0-49,m0-49")
+    ap.add_argument("--eval-tracks", default="1000-1019,m1000-1019")
+    ap.add_argument("--eval-episodes", type=int, default=40)
     ap.add_argument("--difficulty", default="normal")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="more config overrides for every training run")

@@ -1,8 +1,8 @@
 algorithm: td3
 env:
   source: sim
-  track_seeds: 0-49
-  eval_track_seeds: 1000-1019
+  track_seeds: 0-49,m0-49
+  eval_track_seeds: 1000-1019,m1000-1019
   difficulty: normal
   camera: chase
   obs_type: pixels
@@ -14,6 +14,8 @@ env:
   start_speed: 0.0
   offroad_grace: 0
   stuck_steps: 50
+  offroad_penalty: 20.0
+  stuck_penalty: 20.0
   discrete:
     steer: 13
     accel: 9
@@ -51,12 +53,14 @@ eval_interval: 25000
 soft_target_update_rate: 0.005
 target_update_interval: null
 snapshot_interval: 50
+keep_checkpoints: 5
 replay_memory:
   mode: buffer
   memory_size: 100000
   sample_size: 32
   n_step: 1
   random_shift: 0
+  random_flip: false
 strategy:
   method: gaussian
   epsilon: 1.0
@@ -78,15 +82,21 @@ strategy:
   - 0.2
   - 0.1
   dt: 1.0
+  random_brake: null
+  random_hold: null
+  random_hold_max: 100
+  random_start: false
 optimizer: null
 actor_optimizer:
   optimizer: adam
   learning_rate: 0.001
   weight_decay: 0.0
+  final_learning_rate: null
 critic_optimizer:
   optimizer: adam
   learning_rate: 0.0003
   weight_decay: 0.0
+  final_learning_rate: null
 loss: mse
 clip_grad_norm: 10.0
 target_score: null
@@ -94,15 +104,17 @@ td3:
   policy_noise: 0.2
   noise_clip: 0.5
   policy_delay: 2
+saturation_penalty: 0.0
 demonstrations:
-  dataset: runs/imitation/expert
+  dataset: runs/imitation-both/expert
   pretrain_updates: 4000
   seed_replay: true
   margin: 0.8
   max_episodes: null
   pretrain_td: false
   batch_size: 64
+  bc_weight: 2.5
 seed: 0
 device: cpu
-num_threads: null
+num_threads: 1
 tensorboard: false

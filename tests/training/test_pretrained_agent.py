@@ -24,6 +24,20 @@ def test_the_shipped_agent_is_small_and_says_what_it_is(name, algorithm):
 
 
 @pytest.mark.timeout(300)
+def test_the_default_agent_laps_mirrored_held_out_tracks_too(capsys):
+    """`pretrained` learned on tracks both ways round; right-hand hairpins do not stop it."""
+    shipped = json.loads((resolve("pretrained").parent / "eval-mirrored.json").read_text())
+    assert shipped["episodes"] == 20 and shipped["lap_completion_rate"] >= 0.9
+    assert all(str(r["track_seed"]).startswith("m") for r in shipped["per_episode"])
+    capsys.readouterr()
+    assert main(["eval", "--checkpoint", "pretrained", "--track-seeds", "m1000,m1005,m1010",
+                 "--json"]) == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert result["episodes"] == 3 and result["lap_completion_rate"] >= 2 / 3
+    assert result["speed_vs_expert"] > 0.8
+
+
+@pytest.mark.timeout(300)
 @pytest.mark.parametrize("name", [name for name, _ in SHIPPED])
 def test_the_shipped_agent_laps_held_out_tracks(name, capsys):
     capsys.readouterr()
