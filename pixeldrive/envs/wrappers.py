@@ -153,11 +153,9 @@ def mirror_action(env: gym.Env, discrete: bool) -> Callable[[np.ndarray], np.nda
     if not discrete:
         sign = np.array([-1.0, 1.0, 1.0], np.float32)
         return lambda actions: actions * sign
-    grid = env
-    while not isinstance(grid, DiscretizeControls):
-        if not isinstance(grid, gym.Wrapper):
-            raise TypeError("a discrete env without a DiscretizeControls wrapper: its actions "
-                            "have no known mirror image")
-        grid = grid.env
-    table = grid.mirrored_indices()
+    try:
+        table = env.get_wrapper_attr("mirrored_indices")()
+    except AttributeError:
+        raise TypeError("a discrete env without a DiscretizeControls wrapper: its actions "
+                        "have no known mirror image") from None
     return lambda actions: table[actions]
