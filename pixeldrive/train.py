@@ -370,10 +370,10 @@ class Trainer:
                     c.wall_time = self.elapsed()
                     if done:  # an episode cut short by a stop request is not counted
                         self._end_episode(ep_return, ep_steps, c.steps - ep_start, info)
-                        # one save for a best and a snapshot at the same step; at the end, the
-                        # final save below writes it
+                        # one save for a best and a snapshot at the same step; when the loop
+                        # ends here (budget or stop request), the final save below writes it
                         if (self._best_pending or c.episodes % cfg.snapshot_interval == 0) \
-                                and not self._done():
+                                and not (self._done() or stop.requested):
                             self.save()
             finally:
                 c.stop_reason = stop.requested or self._done() or "interrupted"

@@ -400,3 +400,30 @@ def test_training_keeps_keep_checkpoints_and_the_best(
     ScriptedEvals(cfg, run_dir / "all", scores=[(1.0, 9.0)] + [(0.0, 0.0)] * 4).train()
     assert sorted(p.name for p in (run_dir / "all" / "checkpoints").glob("step-*")) == \
         sorted(set(saved))
+
+
+class StopAtFirstEval(ScriptedEvals):
+    """SIGTERM arrives during the first evaluation, which falls on an episode's last step."""
+
+    def run_eval(self) -> dict:
+        import signal
+
+        os.kill(os.getpid(), signal.SIGTERM)
+        return super().run_eval()
+
+
+def test_a_stop_at_an_episode_end_with_a_best_and_a_snapshot_saves_that_step_once(
+        run_dir: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import pixeldrive.train as train_module
+
+    saved = []
+    real_save = train_module.save_checkpoint
+    monkeypatch.setattr(train_module, "save_checkpoint",
+                        lambda d, name, *a: saved.append(name) or real_save(d, name, *a))
+    cfg = make_config("dqn", total_steps=100, start_training_at=20, evaluation_samples=1,
+                      eval_interval=20, snapshot_interval=1)
+    result = StopAtFirstEval(cfg, run_dir, scores=[(1.0, 9.0)]).train()
+    assert result["stop_reason"] == "SIGTERM" and result["steps"] == 20
+    assert saved == ["step-000000020"]  # the final save alone: best, snapshot and stop at once
+    best = resolve_checkpoint(run_dir / "best")
+    assert best.name == "step-000000020" and read_meta(best)["counters"]["episodes"] == 1
