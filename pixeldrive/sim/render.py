@@ -193,8 +193,13 @@ class Camera:
     def set_texture(self, texture: TrackTexture, pyramid: list[np.ndarray] | None = None) -> None:
         """Attach a track texture; per band, fold texture scale and row offset into matrices."""
         self._texture = texture
-        pyr = pyramid if pyramid is not None else build_pyramid(
-            texture.gray if self.channels == 1 else texture.rgb)
+        pyr = pyramid
+        if pyr is None:
+            image = texture.gray if self.channels == 1 else texture.rgb
+            if image is None:
+                raise ValueError("this texture keeps no colour image: pass the scene's "
+                                 "rgb_pyramid to set_texture for a colour camera")
+            pyr = build_pyramid(image)
         world_to_tex = texture.world_to_texture()
         self.bands = self._bands(texture.ppm, len(pyr))
         self._levels = []

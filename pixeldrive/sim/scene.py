@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from collections import OrderedDict
+from dataclasses import replace
 
 import numpy as np
 
@@ -12,34 +13,42 @@ from .track import Track, get_track
 
 
 class TrackScene:
-    """Everything a camera needs for one track; the colour mipmaps are built on first use."""
+    """Everything a camera needs for one track. Training renders gray frames only, so the
+    colour image (more than half a scene's memory) is not kept: the colour mipmaps are
+    painted again, identically, on first use (a window or an rgb_array render)."""
 
     def __init__(self, track: Track, ppm: float = 4.0) -> None:
         self.track = track
-        self.texture: TrackTexture = build_texture(track, ppm=ppm, seed=track.seed or 0)
+        self.ppm = ppm
+        self.texture: TrackTexture = replace(self._paint(), rgb=None)
         self.gray_pyramid: list[np.ndarray] = build_pyramid(self.texture.gray)
         self._rgb_pyramid: list[np.ndarray] | None = None
         self.world_to_tex = self.texture.world_to_texture()
 
+    def _paint(self) -> TrackTexture:
+        return build_texture(self.track, ppm=self.ppm, seed=self.track.seed or 0)
+
     @property
     def nbytes(self) -> int:
-        """Memory held by the scene's arrays (the colour mipmaps once built)."""
+        """Memory held by the scene's arrays (the colour mipmaps once built), each counted
+        once (the gray pyramid's first level is the texture's gray image)."""
         arrays = [v for v in vars(self.texture).values() if isinstance(v, np.ndarray)]
         arrays += self.gray_pyramid + (self._rgb_pyramid or [])
-        return sum(a.nbytes for a in arrays)
+        return sum({id(a): a.nbytes for a in arrays}.values())
 
     @property
     def rgb_pyramid(self) -> list[np.ndarray]:
         if self._rgb_pyramid is None:
-            self._rgb_pyramid = build_pyramid(self.texture.rgb)
+            self._rgb_pyramid = build_pyramid(self._paint().rgb)
         return self._rgb_pyramid
 
 
 _CACHE: OrderedDict[tuple, TrackScene] = OrderedDict()
 # Painting a track takes about half a second, as long as dozens of env steps, and training
 # draws a track from its whole set (50 by default) at every reset: the cache holds scenes up
-# to a memory budget (a scene takes about 40 MB; 2 GiB keeps 50 training tracks), not a count.
-CACHE_MB = float(os.environ.get("PIXELDRIVE_SCENE_CACHE_MB", "2048"))
+# to a memory budget, not a count (a gray scene takes about 16 MB: 3 GiB keeps 190, the 50
+# training tracks and the 20 held-out ones both ways round; a colour window adds about 28 MB).
+CACHE_MB = float(os.environ.get("PIXELDRIVE_SCENE_CACHE_MB", "3072"))
 
 
 def get_scene(track: int | str, difficulty: str = "normal", ppm: float = 4.0) -> TrackScene:

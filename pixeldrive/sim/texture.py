@@ -25,7 +25,7 @@ _SHIFT = 4  # fixed-point bits for sub-pixel cv2 drawing
 class TrackTexture:
     """Colour and gray top-down images of a track plus the world→texture mapping."""
 
-    rgb: np.ndarray  # (H, W, 3) uint8
+    rgb: np.ndarray | None  # (H, W, 3) uint8; None where only the gray image is kept
     gray: np.ndarray  # (H, W) uint8
     road_mask: np.ndarray  # (H, W) uint8, 1 on the road
     ppm: float  # texture pixels per metre

@@ -97,3 +97,26 @@ def test_scene_cache_keeps_scenes_up_to_its_memory_budget(monkeypatch):
     monkeypatch.setattr(scenes, "CACHE_MB", 0.0)
     only = scenes.get_scene(4, "easy")  # the newest scene always stays
     assert list(scenes._CACHE.values()) == [only]
+
+
+def test_a_scene_keeps_gray_only_and_repaints_its_colour_identically():
+    from pixeldrive.sim.scene import TrackScene
+    from pixeldrive.sim.texture import build_pyramid, build_texture
+    from pixeldrive.sim.track import get_track
+
+    track = get_track("oval", "easy")
+    scene = TrackScene(track)
+    painted = build_texture(track, seed=track.seed or 0)
+    assert scene.texture.rgb is None
+    np.testing.assert_array_equal(scene.texture.gray, painted.gray)
+    gray_bytes = scene.nbytes
+    # every array once: the gray pyramid's first level is the texture's gray image
+    assert gray_bytes == (painted.gray.nbytes + painted.road_mask.nbytes
+                          + sum(a.nbytes for a in scene.gray_pyramid[1:]))
+    colour = scene.rgb_pyramid
+    for ours, fresh in zip(colour, build_pyramid(painted.rgb), strict=True):
+        np.testing.assert_array_equal(ours, fresh)
+    assert scene.nbytes == gray_bytes + sum(a.nbytes for a in colour)
+    cam = Camera(CameraSpec.preset("chase"), 64, 64, 3)
+    with pytest.raises(ValueError, match="rgb_pyramid"):
+        cam.set_texture(scene.texture)  # no colour image to build mipmaps from
