@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 
 from .sim import expert_lap, get_track
-from .sim.track import MIRROR_PREFIX
+from .sim.track import mirrored_base
 
 
 @lru_cache(maxsize=256)
@@ -52,7 +52,7 @@ def evaluate(env: gym.Env, act: Callable[[np.ndarray], Any], episodes: int,
     result = {**summarize(rows), "per_episode": rows}
     # tracks both ways round: the figures of each direction too, as one mean hides a policy
     # that only turns one way
-    is_mirrored = [str(r["track_seed"]).startswith(MIRROR_PREFIX) for r in rows]
+    is_mirrored = [mirrored_base(r["track_seed"]) is not None for r in rows]
     if 0 < sum(is_mirrored) < len(rows):
         result["by_direction"] = {
             "as_generated": summarize([r for r, m in zip(rows, is_mirrored, strict=True) if not m]),

@@ -339,13 +339,21 @@ def _mirrored(track: str, difficulty: str) -> Track:
     return mirror_track(get_track(track, difficulty))
 
 
-def get_track(track: int | str, difficulty: str = "normal") -> Track:
-    """A track by seed (int, or a digit string) or by name; `m` before either (`"m1005"`,
-    `"mclassic"`) gives its mirror image (see `mirror_track`)."""
+def mirrored_base(track: int | str) -> str | None:
+    """The seed or name that `track` mirrors (`"m1005"` → `"1005"`), or None where it is
+    not a mirrored track."""
     if isinstance(track, str) and track.startswith(MIRROR_PREFIX):
         rest = track[len(MIRROR_PREFIX):]
         if rest.isdigit() or rest in NAMED_TRACKS:
-            return _mirrored(rest, difficulty)
+            return rest
+    return None
+
+
+def get_track(track: int | str, difficulty: str = "normal") -> Track:
+    """A track by seed (int, or a digit string) or by name; `m` before either (`"m1005"`,
+    `"mclassic"`) gives its mirror image (see `mirror_track`)."""
+    if (base := mirrored_base(track)) is not None:
+        return _mirrored(base, difficulty)
     if isinstance(track, str) and not track.lstrip("-").isdigit():
         return named_track(track)
     return generate_track(int(track), difficulty)

@@ -104,6 +104,10 @@ def test_a_mirrored_track_turns_the_other_way_with_the_same_corners():
     assert get_track("moval").curvature.min() < 0 < get_track("oval").curvature.max()
     with pytest.raises(ValueError, match="unknown track name 'moon'"):
         get_track("moon")
+    from pixeldrive.sim.track import mirrored_base
+
+    assert [mirrored_base(t) for t in ("m1005", "moval", 1005, "1005", "oval", "moon", "m")] == [
+        "1005", "oval", None, None, None, None, None]
 
 
 def test_track_seed_lists_take_mirrored_seeds_ranges_and_names():
