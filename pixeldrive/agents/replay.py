@@ -34,6 +34,8 @@ from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike
 
+from .augment import mirror_half, shift_stacks
+
 if TYPE_CHECKING:
     import torch
 
@@ -310,9 +312,10 @@ class ReplayMemory:
             frames = self._frames[ids]
             actions = self._actions[slots]
             if self.mirror_action is not None:
-                frames, actions = self._mirrored(frames, actions)
+                frames, actions = mirror_half(frames, actions, self.mirror_action,
+                                              self._shift_rng)
             if self.random_shift:
-                frames = self._shifted(frames)
+                frames = shift_stacks(frames, self.random_shift, self._shift_rng)
             obs, next_obs = frames[:, : self.stack], frames[:, self.stack :]
         else:
             obs = self._obs[slots]
@@ -327,30 +330,6 @@ class ReplayMemory:
             discounts=discounts,
             indices=indices,
         )
-
-    def _mirrored(self, frames: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Half the transitions, drawn at random, as their left-right mirror image: obs and
-        next_obs flipped together, the action through `mirror_action`. Valid where the world
-        is mirror-symmetric, as the sim is: the mirrored transition is one it could produce."""
-        flip = self._shift_rng.random(len(frames)) < 0.5
-        # both are fresh arrays from fancy indexing: changing them leaves the memory as it was
-        frames[flip] = frames[flip][..., ::-1]
-        actions[flip] = self.mirror_action(actions[flip])
-        return frames, actions
-
-    def _shifted(self, frames: np.ndarray) -> np.ndarray:
-        """Every stack moved by its own random whole-pixel offset of up to `random_shift` in x
-        and y, the edge pixels repeated into the gap (DrQ's augmentation): obs and next_obs
-        of a transition get independent offsets, the frames within a stack the same one."""
-        b, s2, h, w = frames.shape
-        p = self.random_shift
-        x = frames.reshape(2 * b, s2 // 2, h, w)
-        padded = np.pad(x, ((0, 0), (0, 0), (p, p), (p, p)), mode="edge")
-        windows = np.lib.stride_tricks.sliding_window_view(padded, (h, w), axis=(2, 3))
-        dy, dx = self._shift_rng.integers(0, 2 * p + 1, size=(2, 2 * b))
-        # windows[i, :, dy, dx] is stack i shifted by (dy - p, dx - p)
-        out = windows[np.arange(2 * b), :, dy, dx]
-        return np.ascontiguousarray(out).reshape(b, s2, h, w)
 
     def _stack_ids(self, newest: np.ndarray, first: np.ndarray) -> np.ndarray:
         """Global frame indices of the stacks ending at ``newest``, shape (B, stack)."""
