@@ -88,7 +88,7 @@ class SimWindow:
         import tkinter
 
         self.cfg = cfg
-        scene = get_scene(cfg.track_seed, cfg.difficulty)
+        scene = get_scene(cfg.track_seed, cfg.difficulty, colour=True)
         self.sim = RaceSim(scene.track, physics_dt=1.0 / cfg.physics_hz, substeps=1)
         w, h = cfg.size
         self.camera = Camera(CameraSpec.preset(cfg.camera), w, h, channels=3)

@@ -181,7 +181,7 @@ class RaceEnv(gym.Env):
         track = options.get("track_seed")
         if track is None:
             track = self.track_pool[int(self.np_random.integers(len(self.track_pool)))]
-        scene = get_scene(track, self.difficulty)
+        scene = get_scene(track, self.difficulty, colour=self.render_mode == "rgb_array")
         if scene is not self._scene:
             self._scene = scene
             if self.obs_type == "pixels":

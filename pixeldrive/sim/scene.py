@@ -17,12 +17,14 @@ class TrackScene:
     colour image (more than half a scene's memory) is not kept: the colour mipmaps are
     painted again, identically, on first use (a window or an rgb_array render)."""
 
-    def __init__(self, track: Track, ppm: float = 4.0) -> None:
+    def __init__(self, track: Track, ppm: float = 4.0, colour: bool = False) -> None:
         self.track = track
         self.ppm = ppm
-        self.texture: TrackTexture = replace(self._paint(), rgb=None)
+        painted = self._paint()
+        # a colour consumer known up front (a window) gets its mipmaps from this one painting
+        self._rgb_pyramid: list[np.ndarray] | None = build_pyramid(painted.rgb) if colour else None
+        self.texture: TrackTexture = replace(painted, rgb=None)
         self.gray_pyramid: list[np.ndarray] = build_pyramid(self.texture.gray)
-        self._rgb_pyramid: list[np.ndarray] | None = None
         self.world_to_tex = self.texture.world_to_texture()
 
     def _paint(self) -> TrackTexture:
@@ -51,13 +53,15 @@ _CACHE: OrderedDict[tuple, TrackScene] = OrderedDict()
 CACHE_MB = float(os.environ.get("PIXELDRIVE_SCENE_CACHE_MB", "3072"))
 
 
-def get_scene(track: int | str, difficulty: str = "normal", ppm: float = 4.0) -> TrackScene:
+def get_scene(track: int | str, difficulty: str = "normal", ppm: float = 4.0,
+              colour: bool = False) -> TrackScene:
     """The scene for a track seed or name, from an LRU cache of `CACHE_MB` megabytes (set
-    with the PIXELDRIVE_SCENE_CACHE_MB environment variable); the newest scene always stays."""
+    with the PIXELDRIVE_SCENE_CACHE_MB environment variable); the newest scene always stays.
+    `colour`: the caller will render in colour, so a new scene keeps its colour mipmaps."""
     key = (str(track), difficulty, ppm)
     scene = _CACHE.get(key)
     if scene is None:
-        scene = TrackScene(get_track(track, difficulty), ppm)
+        scene = TrackScene(get_track(track, difficulty), ppm, colour=colour)
         _CACHE[key] = scene
         total = sum(s.nbytes for s in _CACHE.values())
         while len(_CACHE) > 1 and total > CACHE_MB * 2**20:

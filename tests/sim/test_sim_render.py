@@ -117,6 +117,10 @@ def test_a_scene_keeps_gray_only_and_repaints_its_colour_identically():
     for ours, fresh in zip(colour, build_pyramid(painted.rgb), strict=True):
         np.testing.assert_array_equal(ours, fresh)
     assert scene.nbytes == gray_bytes + sum(a.nbytes for a in colour)
+    windowed = TrackScene(track, colour=True)  # a window's scene: colour from the one painting
+    assert windowed.texture.rgb is None and windowed.nbytes == scene.nbytes
+    for ours, fresh in zip(windowed.rgb_pyramid, colour, strict=True):
+        np.testing.assert_array_equal(ours, fresh)
     cam = Camera(CameraSpec.preset("chase"), 64, 64, 3)
     with pytest.raises(ValueError, match="rgb_pyramid"):
         cam.set_texture(scene.texture)  # no colour image to build mipmaps from
