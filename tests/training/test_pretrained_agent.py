@@ -7,6 +7,7 @@ import pytest
 
 from pixeldrive.cli import main
 from pixeldrive.policy import load_agent, resolve
+from pixeldrive.sim.track import mirrored_base
 
 SHIPPED = [("pretrained", "td3"), ("pretrained/d3qn-scratch", "d3qn"),
            ("pretrained/td3-scratch", "td3")]
@@ -28,7 +29,7 @@ def test_the_default_agent_laps_mirrored_held_out_tracks_too(capsys):
     """`pretrained` learned on tracks both ways round; right-hand hairpins do not stop it."""
     shipped = json.loads((resolve("pretrained").parent / "eval-mirrored.json").read_text())
     assert shipped["episodes"] == 20 and shipped["lap_completion_rate"] >= 0.9
-    assert all(str(r["track_seed"]).startswith("m") for r in shipped["per_episode"])
+    assert all(mirrored_base(r["track_seed"]) for r in shipped["per_episode"])
     capsys.readouterr()
     assert main(["eval", "--checkpoint", "pretrained", "--track-seeds", "m1000,m1005,m1010",
                  "--json"]) == 0

@@ -304,6 +304,17 @@ def test_checkpoint_files_get_the_mode_the_umask_gives(tmp_path: Path, umask: in
 
 # -- the best evaluation's checkpoint -------------------------------------------------------
 
+def record_saves(monkeypatch: pytest.MonkeyPatch) -> list[str]:
+    """The names of the checkpoints the Trainer saves from now on, in order (it still saves)."""
+    import pixeldrive.train as train_module
+
+    saved: list[str] = []
+    real_save = train_module.save_checkpoint
+    monkeypatch.setattr(train_module, "save_checkpoint",
+                        lambda d, name, *a: saved.append(name) or real_save(d, name, *a))
+    return saved
+
+
 class ScriptedEvals(Trainer):
     """Evaluations that score as told: (lap completion rate, mean return) in turn."""
 
@@ -335,12 +346,7 @@ def test_best_points_at_the_checkpoint_of_the_best_evaluation_across_a_resume(
     fully_loads(best)
 
     # the best score so far survives the resume: 0.9 does not beat it, then 1 lap does
-    import pixeldrive.train as train_module
-
-    saved = []
-    real_save = train_module.save_checkpoint
-    monkeypatch.setattr(train_module, "save_checkpoint",
-                        lambda d, name, *a: saved.append(name) or real_save(d, name, *a))
+    saved = record_saves(monkeypatch)
     cfg = load_run_config(run_dir / "a").model_copy(update={"total_steps": 100})
     ScriptedEvals(cfg, run_dir / "a", resume=True, scores=[(0.5, 0.9), (1.0, 0.0)]).train()
     best = resolve_checkpoint(run_dir / "a" / "best")
@@ -370,12 +376,7 @@ def test_prune_keeps_the_newest_and_whatever_latest_and_best_name(tmp_path: Path
 
 def test_training_keeps_keep_checkpoints_and_the_best(
         run_dir: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    import pixeldrive.train as train_module
-
-    saved = []
-    real_save = train_module.save_checkpoint
-    monkeypatch.setattr(train_module, "save_checkpoint",
-                        lambda d, name, *a: saved.append(name) or real_save(d, name, *a))
+    saved = record_saves(monkeypatch)
     cfg = make_config("dqn", total_steps=100, start_training_at=20, evaluation_samples=1,
                       eval_interval=20, snapshot_interval=1, keep_checkpoints=2)
     # the best evaluation is the first one (step 20); every later one is worse
@@ -414,12 +415,7 @@ class StopAtFirstEval(ScriptedEvals):
 
 def test_a_stop_at_an_episode_end_with_a_best_and_a_snapshot_saves_that_step_once(
         run_dir: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    import pixeldrive.train as train_module
-
-    saved = []
-    real_save = train_module.save_checkpoint
-    monkeypatch.setattr(train_module, "save_checkpoint",
-                        lambda d, name, *a: saved.append(name) or real_save(d, name, *a))
+    saved = record_saves(monkeypatch)
     cfg = make_config("dqn", total_steps=100, start_training_at=20, evaluation_samples=1,
                       eval_interval=20, snapshot_interval=1)
     result = StopAtFirstEval(cfg, run_dir, scores=[(1.0, 9.0)]).train()
