@@ -104,6 +104,8 @@ class EnvConfig(_Strict):
     reward: Literal["torcs", "progress", "estimated"] = "torcs"
     start: Literal["grid", "random"] = "random"
     start_speed: float = Field(0.0, ge=0.0, le=60.0)  # m/s at reset in training (eval: 0)
+    # with start "random": the share of training resets on the grid from rest, as eval starts
+    grid_share: float = Field(0.0, ge=0.0, le=1.0)
     offroad_grace: int = Field(0, ge=0)
     stuck_steps: int = Field(50, ge=1)
     # rewards (negated) of the step that ends an episode off the road / stuck, in training;
@@ -267,6 +269,9 @@ class TrainConfig(_Strict):
         def fail(field: str, why: str) -> None:
             raise ValueError(f"{field}: {why}")
 
+        if self.env.grid_share and self.env.start == "grid":
+            fail("env.grid_share", "every reset is on the grid already with env.start 'grid'; "
+                 "set env.start: random or remove grid_share")
         if self.discrete and self.demonstrations and self.demonstrations.bc_weight:
             fail("demonstrations.bc_weight", f"cloning during RL is for ddpg/td3; {self.algorithm} "
                  "imitates through its margin loss in pretraining")

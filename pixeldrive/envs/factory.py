@@ -26,7 +26,8 @@ def make_env(cfg: EnvConfig, discrete: bool, max_steps: int, evaluation: bool = 
             stack=cfg.stack, camera=cfg.camera, action_repeat=cfg.action_repeat,
             max_steps=max_steps, reward="torcs" if cfg.reward == "estimated" else cfg.reward,
             start="grid" if evaluation else cfg.start,
-            start_speed=0.0 if evaluation else cfg.start_speed, offroad_grace=cfg.offroad_grace,
+            start_speed=0.0 if evaluation else cfg.start_speed,
+            grid_share=0.0 if evaluation else cfg.grid_share, offroad_grace=cfg.offroad_grace,
             stuck_steps=cfg.stuck_steps, render_mode=render_mode,
             **({} if evaluation else {"offroad_penalty": cfg.offroad_penalty,
                                       "stuck_penalty": cfg.stuck_penalty}))

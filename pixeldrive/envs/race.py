@@ -71,6 +71,8 @@ class RaceEnv(gym.Env):
         stuck_speed, stuck_steps: the episode ends after `stuck_steps` steps under `stuck_speed`.
         start: "grid" (s = 0, centred) or "random" (anywhere along the track, small offsets).
         start_speed: m/s the car has at reset (a rolling start; 0 = standing).
+        grid_share: with start "random", the share of resets that start on the grid instead,
+            from rest: evaluation's standing start at the chequered line, seen in training.
         render_mode: None or "rgb_array"; render_size: (width, height) of that colour view.
     """
 
@@ -97,6 +99,7 @@ class RaceEnv(gym.Env):
         stuck_steps: int = 50,
         start: str = "grid",
         start_speed: float = 0.0,
+        grid_share: float = 0.0,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 360),
     ) -> None:
@@ -120,6 +123,9 @@ class RaceEnv(gym.Env):
             raise ValueError(f"RaceEnv argument start_speed={start_speed!r}: must be in "
                              "[0, 60] m/s")
         self.start_speed = float(start_speed)
+        if not 0.0 <= grid_share <= 1.0:
+            raise ValueError(f"RaceEnv argument grid_share={grid_share!r}: must be in [0, 1]")
+        self.grid_share = float(grid_share)
         self.physics_dt, self.action_repeat = physics_dt, action_repeat
         self._reward_fn: RewardFn = (
             reward if callable(reward) else torcs_reward if reward == "torcs" else self._progress)
@@ -191,14 +197,19 @@ class RaceEnv(gym.Env):
         tr = scene.track
         if self.sim is None or self.sim.track is not tr:
             self.sim = RaceSim(tr, physics_dt=self.physics_dt, substeps=self.action_repeat)
-        if self.start == "random":
+        # the extra draw only when asked for, so runs without a grid share replay as before
+        grid = self.start == "grid" or (
+            self.grid_share > 0 and float(self.np_random.uniform()) < self.grid_share)
+        if not grid:
             s = float(self.np_random.uniform(0, tr.length))
             lateral = float(self.np_random.uniform(-0.3, 0.3)) * tr.half_width
             self.sim.reset(s=s, lateral=lateral,
                            heading_offset=float(self.np_random.uniform(-0.1, 0.1)),
                            speed=self.start_speed)
-        else:
+        elif self.start == "grid":
             self.sim.reset(speed=self.start_speed)
+        else:
+            self.sim.reset(speed=0.0)
         self._steps = 0
         self._offroad_steps = 0
         self._slow_steps = 0

@@ -195,3 +195,24 @@ def test_a_rolling_start_sets_the_speed_at_reset():
     assert 10.0 < info["speed"] < 12.0  # coasting from 12 m/s
     with pytest.raises(ValueError, match="start_speed"):
         RaceEnv(start_speed=-1.0)
+
+
+def test_a_grid_share_starts_that_share_of_random_resets_on_the_line_from_rest():
+    def starts(share: float) -> list[tuple[float, float]]:
+        env = RaceEnv(track_seed=3, start="random", start_speed=5.0, grid_share=share)
+        out = []
+        for i in range(40):
+            env.reset(seed=i)
+            out.append((env.sim.start_s, env.sim.car.speed))
+        return out
+
+    on_grid = [s for s in starts(0.25) if s == (0.0, 0.0)]
+    assert 4 <= len(on_grid) <= 18  # 10 expected of 40
+    assert all(s == (0.0, 0.0) for s in starts(1.0))
+    assert not any(s[0] == 0.0 or s[1] == 0.0 for s in starts(0.0))
+    # no share: the same random starts as before the option existed
+    plain = RaceEnv(track_seed=3, start="random", start_speed=5.0)
+    assert [(plain.reset(seed=i), plain.sim.start_s)[1] for i in range(40)] == \
+        [s[0] for s in starts(0.0)]
+    with pytest.raises(ValueError, match="grid_share"):
+        RaceEnv(start="random", grid_share=1.5)

@@ -86,6 +86,8 @@ BAD_OVERRIDES = [
     ("d3qn", {"strategy.random_brake": 1.2}, "strategy.random_brake"),
     ("ddpg", {"strategy.random_hold": 2.0}, "strategy.random_hold"),
     ("d3qn", {"strategy.random_hold": 1.0}, "strategy.random_hold"),
+    ("td3", {"env.grid_share": 0.2, "env.start": "grid"}, "env.grid_share"),
+    ("td3", {"env.grid_share": 1.5}, "env.grid_share"),
     ("dqn", {"env.track_seeds": "9-3"}, "env.track_seeds"),
     ("dqn", {"env.eval_track_seeds": "10-x"}, "env.eval_track_seeds"),
     ("dqn", {"env.track_seeds": ""}, "env.track_seeds"),
@@ -307,3 +309,17 @@ def test_episode_end_penalties_apply_in_training_and_not_in_evaluation():
 
     assert stuck_reward(make_env(cfg.env, False, 50)) == (-45.0, "stuck")
     assert stuck_reward(make_env(cfg.env, False, 50, evaluation=True)) == (-20.0, "stuck")
+
+
+def test_a_grid_share_applies_in_training_and_not_in_evaluation():
+    from pixeldrive.envs.factory import make_env
+
+    cfg = load_config("td3", {"env.track_seeds": "oval", "env.eval_track_seeds": "oval",
+                              "env.grid_share": 1.0, "env.start_speed": 8.0,
+                              "env.obs_type": "state"})
+    train, held_out = make_env(cfg.env, False, 50), make_env(cfg.env, False, 50, evaluation=True)
+    assert (train.unwrapped.start, train.unwrapped.grid_share) == ("random", 1.0)
+    assert (held_out.unwrapped.start, held_out.unwrapped.grid_share) == ("grid", 0.0)
+    train.reset(seed=0)
+    car = train.unwrapped.sim.car
+    assert (train.unwrapped.sim.start_s, car.speed) == (0.0, 0.0)  # on the line, from rest
