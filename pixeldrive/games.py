@@ -16,7 +16,7 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from .config import ConfigError, validate_model
+from .validation import ConfigError, validate_model
 
 GAMES_PACKAGE_DIR = "games"
 BUILTIN_GAME = "pixeldrive"
