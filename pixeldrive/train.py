@@ -20,8 +20,6 @@ before updates start again, with the restored policy and exploration acting.
 from __future__ import annotations
 
 import json
-import signal
-import threading
 import time
 from collections import deque
 from collections.abc import Callable
@@ -49,6 +47,7 @@ from .config import TrainConfig, dump_config, parse_seed_list, validate_config
 from .envs.factory import make_env
 from .envs.wrappers import mirror_action
 from .evaluate import evaluate
+from .stopping import StopFlag
 
 
 @dataclass
@@ -63,29 +62,6 @@ class Counters:
     returns: list[float] = field(default_factory=list)  # the last 100 episode returns
     demo_steps: int = 0  # demonstrated transitions learned from (not env steps)
     stop_reason: str | None = None
-
-
-class StopFlag:
-    """Turns the first SIGINT/SIGTERM into a request to stop cleanly; a second SIGINT aborts."""
-
-    def __init__(self) -> None:
-        self.requested: str | None = None
-        self._previous: dict[int, Any] = {}
-
-    def __enter__(self) -> StopFlag:
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self._previous[sig] = signal.signal(sig, self._handle)
-        return self
-
-    def _handle(self, signum: int, frame: Any) -> None:
-        if self.requested and signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        self.requested = signal.Signals(signum).name
-
-    def __exit__(self, *exc: Any) -> None:
-        for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
 
 
 def load_run_config(run_dir: Path) -> TrainConfig:
