@@ -190,8 +190,10 @@ class OptimizerConfig(_Strict):
     optimizer: Literal["adam", "adamw", "rmsprop", "sgd"] = "adam"
     learning_rate: float = Field(1e-4, gt=0.0, le=1.0)
     weight_decay: float = Field(0.0, ge=0.0)
-    # linear decay from learning_rate at the first update to this at total_steps; None: constant
+    # linear decay from learning_rate at the first update to this at decay_steps (default:
+    # total_steps), held after; None: constant
     final_learning_rate: float | None = Field(None, gt=0.0, le=1.0)
+    decay_steps: int | None = Field(None, ge=1)
 
 
 class DemonstrationConfig(_Strict):
@@ -263,6 +265,15 @@ class TrainConfig(_Strict):
         def fail(field: str, why: str) -> None:
             raise ValueError(f"{field}: {why}")
 
+        for name, opt in (("optimizer", self.optimizer), ("actor_optimizer", self.actor_optimizer),
+                          ("critic_optimizer", self.critic_optimizer)):
+            if opt is not None and opt.decay_steps is not None:
+                if opt.final_learning_rate is None:
+                    fail(f"{name}.decay_steps", "the step the decay ends needs a decay: set "
+                         f"{name}.final_learning_rate too")
+                if opt.decay_steps <= self.start_training_at:
+                    fail(f"{name}.decay_steps", f"must come after start_training_at "
+                         f"({self.start_training_at}), where the decay begins")
         if self.env.grid_share and self.env.start == "grid":
             fail("env.grid_share", "every reset is on the grid already with env.start 'grid'; "
                  "set env.start: random or remove grid_share")

@@ -305,7 +305,6 @@ class Trainer:
         d = cfg.demonstrations
         random_start = cfg.strategy.random_start and not (d and d.pretrain_updates)
         anneal = any(o.final_learning_rate is not None for o in cfg.optimizers().values())
-        anneal_span = max(cfg.total_steps - cfg.start_training_at, 1)
         with StopFlag() as stop:
             try:
                 while self._done() is None and not stop.requested:
@@ -328,8 +327,7 @@ class Trainer:
                                 and c.steps % cfg.training_interval == 0
                                 and len(replay) >= (1 if rm.mode == "online" else rm.sample_size)):
                             if anneal:
-                                agent.anneal_learning_rates(
-                                    (c.steps - cfg.start_training_at) / anneal_span)
+                                agent.anneal_learning_rates(c.steps, cfg.start_training_at)
                             m = agent.update(replay.sample(rm.sample_size))
                             c.updates += 1
                             self.losses.append(m.get("loss", m.get("critic_loss", 0.0)))

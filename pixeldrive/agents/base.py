@@ -172,15 +172,17 @@ class Agent(ABC):
             net.train(was_training)
         return np.concatenate(out) if out else np.zeros((0,) if self.discrete else (0, 3))
 
-    def anneal_learning_rates(self, progress: float) -> None:
+    def anneal_learning_rates(self, steps: int, start: int) -> None:
         """Set each optimizer whose config has a `final_learning_rate` to the linear blend of
-        its two rates at `progress` (0: the first update, 1: the run's last step)."""
+        its two rates: `learning_rate` at env step `start` (the first update),
+        `final_learning_rate` at its `decay_steps` (default: the run's `total_steps`) and after."""
         configs = self.cfg.optimizers()
-        t = min(max(progress, 0.0), 1.0)
         for name, optimizer in self.optimizers().items():
             c = configs.get(name)
             if c is None or c.final_learning_rate is None:
                 continue
+            end = c.decay_steps or self.cfg.total_steps
+            t = min(max((steps - start) / max(end - start, 1), 0.0), 1.0)
             lr = c.learning_rate + (c.final_learning_rate - c.learning_rate) * t
             for group in optimizer.param_groups:
                 group["lr"] = lr

@@ -309,6 +309,27 @@ def test_final_learning_rate_decays_linearly_to_the_last_step_and_across_a_resum
     assert seen[-1][1] == pytest.approx(1e-4)
 
 
+def test_decay_steps_ends_the_decay_early_and_holds_the_final_rate(run_dir: Path) -> None:
+    cfg = make_config("td3", total_steps=60, start_training_at=20, evaluation_samples=0,
+                      **{"critic_optimizer.final_learning_rate": 1e-4,
+                         "critic_optimizer.decay_steps": 40})
+    trainer = Trainer(cfg, run_dir)
+    seen = _record_learning_rates(trainer)
+    trainer.train()
+    assert any(s > 40 for s, _, _ in seen) and any(s < 40 for s, _, _ in seen)
+    for steps, actor_lr, critic_lr in seen:
+        assert critic_lr == pytest.approx(1e-3 - 9e-4 * min(steps - 20, 20) / 20)
+        assert actor_lr == 1e-3
+
+
+def test_decay_steps_needs_a_decay_that_begins_before_it() -> None:
+    with pytest.raises(ValueError, match="critic_optimizer.decay_steps.*final_learning_rate"):
+        make_config("td3", **{"critic_optimizer.decay_steps": 50000})
+    with pytest.raises(ValueError, match="actor_optimizer.decay_steps.*start_training_at"):
+        make_config("td3", start_training_at=5000, **{"actor_optimizer.final_learning_rate": 3e-5,
+                                                      "actor_optimizer.decay_steps": 5000})
+
+
 def test_final_learning_rate_is_checked_like_learning_rate() -> None:
     with pytest.raises(ValueError, match="final_learning_rate"):
         make_config("dqn", **{"optimizer.final_learning_rate": 0.0})
