@@ -17,14 +17,13 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from .validation import ConfigError, set_dotted, validate_model
+from .validation import ConfigError, set_dotted, validate_model  # callers import them here too
 
 DISCRETE_ALGORITHMS = ("dqn", "ddqn", "d3qn")
 CONTINUOUS_ALGORITHMS = ("ddpg", "td3")
 PRESETS = ("dqn", "ddqn", "d3qn", "ddpg", "td3", "ddpg-state", "td3-imitation")
 DEFAULT_PRESET = "d3qn"
 MIN_PIXEL_SIZE = 56  # the Mnih encoder's receptive field
-__all__ = ["ConfigError", "set_dotted", "validate_model"]  # re-exported: callers import them here
 
 
 class _Strict(BaseModel):
