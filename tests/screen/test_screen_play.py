@@ -32,11 +32,13 @@ def play_parser() -> argparse.ArgumentParser:
 def test_headless_run_starts_its_own_display_and_window() -> None:
     before = os.environ.get("DISPLAY")
     lines: list[str] = []
-    reports = play_screen("pixeldrive", headless=True, episodes=2, max_steps=15, control_hz=20,
+    # 10 Hz leaves each step 100 ms, so the check holds on a loaded 2-core machine too; the
+    # 20 Hz figures are screen_latency.py's
+    reports = play_screen("pixeldrive", headless=True, episodes=2, max_steps=15, control_hz=10,
                           track_seed="circle", log=lines.append)
     assert [r.steps for r in reports] == [15, 15]
-    assert all(r.termination == "time_limit" and r.overruns == 0 for r in reports)
-    assert all(r.mean_hz == pytest.approx(20, rel=0.1) for r in reports)
+    assert all(r.termination == "time_limit" and r.overruns == 0 for r in reports), reports
+    assert all(r.mean_hz == pytest.approx(10, rel=0.1) for r in reports), reports
     assert all(r.loop_p99_ms is not None and r.loop_p99_ms < 50 for r in reports)
     assert "with random through <XTestKeyboard" in lines[0]
     assert lines[-1].startswith("episode 2: 15 steps")
