@@ -197,19 +197,17 @@ class RaceEnv(gym.Env):
         tr = scene.track
         if self.sim is None or self.sim.track is not tr:
             self.sim = RaceSim(tr, physics_dt=self.physics_dt, substeps=self.action_repeat)
+        if self.start == "grid":
+            self.sim.reset(speed=self.start_speed)
         # the extra draw only when asked for, so runs without a grid share replay as before
-        grid = self.start == "grid" or (
-            self.grid_share > 0 and float(self.np_random.uniform()) < self.grid_share)
-        if not grid:
+        elif self.grid_share > 0 and float(self.np_random.uniform()) < self.grid_share:
+            self.sim.reset(speed=0.0)  # evaluation's standing start
+        else:
             s = float(self.np_random.uniform(0, tr.length))
             lateral = float(self.np_random.uniform(-0.3, 0.3)) * tr.half_width
             self.sim.reset(s=s, lateral=lateral,
                            heading_offset=float(self.np_random.uniform(-0.1, 0.1)),
                            speed=self.start_speed)
-        elif self.start == "grid":
-            self.sim.reset(speed=self.start_speed)
-        else:
-            self.sim.reset(speed=0.0)
         self._steps = 0
         self._offroad_steps = 0
         self._slow_steps = 0
