@@ -1,6 +1,7 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.utils import seeding
 from gymnasium.utils.env_checker import check_env
 
 import pixeldrive  # noqa: F401  (registers the envs)
@@ -210,9 +211,14 @@ def test_a_grid_share_starts_that_share_of_random_resets_on_the_line_from_rest()
     assert 4 <= len(on_grid) <= 18  # 10 expected of 40
     assert all(s == (0.0, 0.0) for s in starts(1.0))
     assert not any(s[0] == 0.0 or s[1] == 0.0 for s in starts(0.0))
-    # no share: the same random starts as before the option existed
-    plain = RaceEnv(track_seed=3, start="random", start_speed=5.0)
-    assert [(plain.reset(seed=i), plain.sim.start_s)[1] for i in range(40)] == \
-        [s[0] for s in starts(0.0)]
+    # no share: no extra draw, so each reset's start is the first position the reset seed's
+    # stream gives after the track pick, as it was before the option existed
+    env = RaceEnv(track_seed=3)
+    env.reset(seed=0)
+    length = env.sim.track.length
+    for i, (start_s, _) in enumerate(starts(0.0)):
+        rng, _ = seeding.np_random(i)
+        rng.integers(1)  # the track pick
+        assert start_s == pytest.approx(rng.uniform(0, length), abs=0.5)
     with pytest.raises(ValueError, match="grid_share"):
         RaceEnv(start="random", grid_share=1.5)
