@@ -167,6 +167,10 @@ class StrategyConfig(_Strict):
     # policy plus noise (with random_brake: brake pressed that often, else released), so
     # the critic has seen every steering angle before the actor follows its gradients
     random_start: bool = False
+    # ddpg/td3: at each exploring step, with probability brake_pulse × ε, brake at a uniform
+    # strength with the throttle released for 1..brake_pulse_steps steps (None: no pulses)
+    brake_pulse: float | None = Field(None, gt=0.0, le=1.0)
+    brake_pulse_steps: int = Field(20, ge=1, le=1000)
 
     @model_validator(mode="after")
     def _consistent(self) -> StrategyConfig:
@@ -294,6 +298,9 @@ class TrainConfig(_Strict):
             if self.strategy.random_start:
                 fail("strategy.random_start", f"{self.algorithm}'s epsilon-greedy already acts "
                      "at random at the start (epsilon 1)")
+            if self.strategy.brake_pulse is not None:
+                fail("strategy.brake_pulse", "pulses the brake of continuous controls; for "
+                     f"{self.algorithm} weigh its random actions with strategy.random_brake")
             if self.saturation_penalty:
                 fail("saturation_penalty", f"{self.algorithm} has no actor to saturate")
             if self.algorithm == "d3qn" and not self.network.dueling:

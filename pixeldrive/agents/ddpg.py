@@ -30,6 +30,7 @@ from .base import (
     td_loss,
 )
 from .exploration import (
+    BrakePulses,
     EpsilonSchedule,
     GaussianNoise,
     NoisyContinuousExploration,
@@ -97,7 +98,10 @@ class DDPGAgent(Agent):
             s.min_epsilon,
             s.epsilon_decay_per_step,
         )
-        self.explorer = NoisyContinuousExploration(noise, schedule, ACTION_LOW, ACTION_HIGH)
+        pulses = (None if s.brake_pulse is None
+                  else BrakePulses(s.brake_pulse, s.brake_pulse_steps, rng=self.rng))
+        self.explorer = NoisyContinuousExploration(noise, schedule, ACTION_LOW, ACTION_HIGH,
+                                                   pulses)
         self._bc_optimizer: torch.optim.Optimizer | None = None
         # set by the trainer with demonstrations.bc_weight: batches of demonstrations whose
         # controls the actor keeps imitating during RL

@@ -327,8 +327,54 @@ class GaussianNoise:
         self.rng.bit_generator.state = dict(state["rng"])
 
 
+class BrakePulses:
+    """Braking held for a while, over the controls (steer, accel, brake) of a continuous agent.
+
+    At each exploring step with no pulse under way, one starts with probability
+    ``rate * epsilon``: for n steps, n uniform in 1..``max_steps``, the brake is pressed at a
+    strength drawn uniformly from [0, 1] and the throttle is released. Gaussian noise around a
+    policy that does not brake presses the brake by a few hundredths, one step at a time;
+    slowing a car for a hairpin takes one to two seconds of braking, so a critic shown only
+    that noise never sees a car that braked early enough and learns that braking never pays.
+    Draws come from ``rng`` only while pulses are configured (the caller holds none otherwise).
+    """
+
+    def __init__(self, rate: float, max_steps: int, rng: np.random.Generator | int | None = None
+                 ) -> None:
+        if not 0.0 < rate <= 1.0:
+            raise ValueError(f"rate is a probability in (0, 1], got {rate}")
+        if max_steps < 1:
+            raise ValueError(f"max_steps must be at least 1, got {max_steps}")
+        self.rate, self.max_steps = float(rate), int(max_steps)
+        self.rng = as_generator(rng)
+        self.left, self.strength = 0, 0.0
+
+    def reset(self) -> None:
+        """A new episode: no pulse carries over."""
+        self.left = 0
+
+    def apply(self, action: np.ndarray, epsilon: float) -> np.ndarray:
+        if self.left == 0:
+            if self.rng.random() >= self.rate * epsilon:
+                return action
+            self.strength = float(self.rng.random())
+            self.left = int(self.rng.integers(1, self.max_steps + 1))
+        self.left -= 1
+        action = np.array(action, copy=True)
+        action[1], action[2] = 0.0, self.strength
+        return action
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"left": self.left, "strength": self.strength, "rng": self.rng.bit_generator.state}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.left, self.strength = int(state["left"]), float(state["strength"])
+        self.rng.bit_generator.state = dict(state["rng"])
+
+
 class NoisyContinuousExploration:
     """action = clip(policy_action + epsilon * noise, low, high); without a schedule epsilon is 1.
+    With `pulses`, a brake pulse under way (or starting) then overrides throttle and brake.
 
     Call ``reset()`` at every episode start, so OU noise restarts from x0.
     """
@@ -339,9 +385,11 @@ class NoisyContinuousExploration:
         schedule: EpsilonSchedule | None,
         low: ArrayLike,
         high: ArrayLike,
+        pulses: BrakePulses | None = None,
     ) -> None:
         self.noise = noise
         self.schedule = schedule
+        self.pulses = pulses
         self.low = np.asarray(low, dtype=np.float64)
         self.high = np.asarray(high, dtype=np.float64)
         if np.any(self.low > self.high):
@@ -353,18 +401,27 @@ class NoisyContinuousExploration:
 
     def reset(self) -> None:
         self.noise.reset()
+        if self.pulses is not None:
+            self.pulses.reset()
 
     def select(self, policy_action: ArrayLike) -> np.ndarray:
         action = np.asarray(policy_action, dtype=np.float64) + self.epsilon * self.noise.sample()
-        return np.clip(action, self.low, self.high).astype(np.float32)
+        action = np.clip(action, self.low, self.high)
+        if self.pulses is not None:
+            action = self.pulses.apply(action, self.epsilon)
+        return action.astype(np.float32)
 
     def state_dict(self) -> dict[str, Any]:
         state: dict[str, Any] = {"noise": self.noise.state_dict()}
         if self.schedule is not None:
             state["schedule"] = self.schedule.state_dict()
+        if self.pulses is not None:
+            state["pulses"] = self.pulses.state_dict()
         return state
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         self.noise.load_state_dict(state["noise"])
         if self.schedule is not None:
             self.schedule.load_state_dict(state["schedule"])
+        if self.pulses is not None:
+            self.pulses.load_state_dict(state["pulses"])

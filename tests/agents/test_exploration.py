@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from pixeldrive.agents.exploration import (
+    BrakePulses,
     EpsilonGreedy,
     EpsilonSchedule,
     GaussianNoise,
@@ -383,3 +384,69 @@ def test_a_hold_ends_with_the_episode_and_survives_a_resume():
 def test_random_hold_refuses_bad_settings(kwargs):
     with pytest.raises(ValueError, match="hold"):
         EpsilonGreedy(5, EpsilonSchedule(epsilon=1.0), rng=0, **kwargs)
+
+
+def pulse_runs(braking: np.ndarray) -> list[int]:
+    """The lengths of the runs of True in a boolean sequence."""
+    runs, n = [], 0
+    for b in braking:
+        if b:
+            n += 1
+        elif n:
+            runs.append(n)
+            n = 0
+    return runs + ([n] if n else [])
+
+
+def test_brake_pulses_hold_a_uniform_brake_with_the_throttle_released():
+    pulses = BrakePulses(rate=0.05, max_steps=8, rng=21)
+    policy = np.array([0.3, 0.9, 0.0])
+    out = np.array([pulses.apply(policy, epsilon=1.0) for _ in range(40_000)])
+    braking = out[:, 2] > 0
+    np.testing.assert_array_equal(out[~braking], np.tile(policy, (int((~braking).sum()), 1)))
+    assert np.all(out[braking, 1] == 0.0) and np.all(out[:, 0] == 0.3)  # steer untouched
+    runs = pulse_runs(braking)
+    # a pulse starts at rate 0.05 per free step and lasts 1..8 steps, 4.5 on average
+    # (back-to-back pulses merge into one run, so runs are a little fewer and longer)
+    assert 1.0 <= min(runs) and max(runs) <= 16
+    assert abs(np.mean(braking) - 0.05 * 4.5 / (1 + 0.05 * 4.5)) < 0.02
+    # one strength per pulse, uniform over [0, 1]
+    starts = np.flatnonzero(braking & ~np.r_[False, braking[:-1]])
+    strengths = out[starts, 2]
+    assert abs(strengths.mean() - 0.5) < 0.05 and strengths.min() < 0.05 < 0.95 < strengths.max()
+    assert policy[2] == 0.0  # the caller's action is not written to
+
+
+def test_brake_pulses_scale_with_epsilon_and_end_with_the_episode():
+    def braking_share(epsilon: float) -> float:
+        pulses = BrakePulses(rate=0.05, max_steps=8, rng=22)
+        return float(np.mean([pulses.apply(np.zeros(3), epsilon)[2] > 0 for _ in range(20_000)]))
+
+    assert braking_share(0.0) == 0.0
+    for epsilon in (0.25, 1.0):  # starts at rate × ε, pulses 4.5 steps long either way
+        started = 0.05 * epsilon * 4.5
+        assert abs(braking_share(epsilon) - started / (1 + started)) < 0.015
+    pulses = BrakePulses(rate=1.0, max_steps=1000, rng=23)
+    assert pulses.apply(np.zeros(3), 1.0)[2] > 0 or pulses.strength == 0.0
+    assert pulses.left > 0
+    pulses.reset()
+    assert pulses.left == 0
+
+
+def test_brake_pulses_resume_mid_pulse_and_refuse_bad_settings():
+    explorer = NoisyContinuousExploration(GaussianNoise(0.1, rng=24), EpsilonSchedule(1.0), LOW,
+                                          HIGH, BrakePulses(0.2, 10, rng=25))
+    for _ in range(7):
+        explorer.select([0.0, 0.8, 0.0])
+    state = json.loads(json.dumps(explorer.state_dict()))
+    resumed = NoisyContinuousExploration(GaussianNoise(0.1, rng=0), EpsilonSchedule(1.0), LOW,
+                                         HIGH, BrakePulses(0.2, 10, rng=0))
+    resumed.load_state_dict(state)
+    for _ in range(200):
+        np.testing.assert_array_equal(explorer.select([0.0, 0.8, 0.0]),
+                                      resumed.select([0.0, 0.8, 0.0]))
+    with pytest.raises(ValueError, match="rate"):
+        BrakePulses(0.0, 5)
+    with pytest.raises(ValueError, match="max_steps"):
+        BrakePulses(0.1, 0)
+

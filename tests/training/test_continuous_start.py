@@ -108,3 +108,21 @@ def test_the_penalty_pulls_a_saturated_actor_back(penalty: float) -> None:
         assert moved > 0.5
     else:
         assert abs(moved) < 1e-3
+
+
+def test_the_td3_agent_pulses_the_brake_only_when_asked() -> None:
+    obs = np.zeros(OBS, np.uint8)
+    for pulse in (None, 0.1):
+        overrides = {"strategy.sigma": 0.0}  # no noise: what differs from the policy is a pulse
+        if pulse is not None:
+            overrides.update({"strategy.brake_pulse": pulse, "strategy.brake_pulse_steps": 5})
+        agent = agent_for("td3", **overrides)
+        policy = agent.act(obs, explore=False)
+        explored = np.array([agent.act(obs, explore=True) for _ in range(400)])
+        changed = np.any(explored != policy, axis=1)
+        if pulse is None:
+            assert not changed.any()
+            continue
+        assert 0.15 < changed.mean() < 0.35  # 0.1 × 3 / (1 + 0.1 × 3) ≈ 0.23 of the steps
+        assert np.all(explored[changed, 1] == 0.0)  # throttle released
+        assert np.all(explored[changed, 0] == policy[0])  # steering left to the policy
