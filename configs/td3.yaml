@@ -46,7 +46,7 @@ strategy:
   epsilon_decay_per_step: true
   min_epsilon: 0.1
   # wide on steer, so the critic sees every angle the actor may try; wide on the brake, so it
-  # sees braking for a hairpin (at 0.05 the actor's brake stayed at its floor on half the seeds)
+  # sees braking for a hairpin (at 0.05 the runs that stalled at a hairpin never braked)
   sigma: [0.6, 0.3, 0.3]
   random_start: true        # uniform controls until the first update...
   random_brake: 0.1         # ...with the brake pressed one time in ten
