@@ -29,13 +29,8 @@ from .base import (
     soft_update,
     td_loss,
 )
-from .exploration import (
-    BrakePulses,
-    EpsilonSchedule,
-    GaussianNoise,
-    NoisyContinuousExploration,
-    OrnsteinUhlenbeckNoise,
-)
+from .exploration import EpsilonSchedule
+from .noise import BrakePulses, GaussianNoise, NoisyContinuousExploration, OrnsteinUhlenbeckNoise
 from .replay import Batch
 
 ACTION_LOW = np.array([-1.0, 0.0, 0.0], np.float32)
