@@ -5,9 +5,10 @@
 Drives the checkpoint's greedy policy from the grid of each track (as `pixeldrive eval` does)
 and, beside it, asks the expert what it would do in the same state. Per track: how it ended,
 the laps driven, the strongest brake the agent used, its steps braking harder than 0.1 against
-the expert's in the same states, and, where it left the road, the last `--tail` steps (speed,
-the expert's target speed there, the agent's steer / accel / brake). Writes JSON with every
-row (default `benchmarks/results/braking-<checkpoint name>.json`).
+the expert's in the same states (and how many of them with the throttle above half), its mean
+throttle and brake (and the expert's mean throttle), and, where it left the road, the last
+`--tail` steps (speed, the expert's target speed there, the agent's steer / accel / brake).
+Writes JSON with every row (default `benchmarks/results/braking-<checkpoint name>.json`).
 
 A TD3 run that stalls about a quarter of a lap into the held-out tracks shows here as an
 actor whose brake never leaves sigmoid(−3) ≈ 0.05 (the saturation penalty's wall): it lifts
@@ -44,16 +45,22 @@ def drive(env, agent, track_seed: int, tail: int) -> dict[str, Any]:
         sim = race.sim
         action = np.asarray(agent.act(obs, explore=False), dtype=np.float64)
         at = int(sim.s / sim.track.ds) % sim.track.n
+        _, expert_accel, expert_brake = expert.act(sim)
         steps.append({"s": sim.s, "speed": sim.car.speed, "target_speed": float(expert.profile[at]),
                       "steer": action[0], "accel": action[1], "brake": action[2],
-                      "expert_brake": expert.act(sim)[2]})
+                      "expert_accel": expert_accel, "expert_brake": expert_brake})
         obs, _, term, trunc, info = env.step(action.astype(np.float32))
         done = term or trunc
     brake = np.array([s["brake"] for s in steps])
+    accel = np.array([s["accel"] for s in steps])
     return {"track_seed": track_seed, "termination": info.get("termination"),
             "laps": float(info.get("laps_done", 0.0)), "steps": len(steps),
             "max_brake": float(brake.max()), "braking_steps": int((brake > BRAKING).sum()),
             "expert_braking_steps": sum(s["expert_brake"] > BRAKING for s in steps),
+            # a brake pressed against a throttle above half: speed thrown away on purpose
+            "brake_on_throttle_steps": int(((brake > BRAKING) & (accel > 0.5)).sum()),
+            "mean_accel": float(accel.mean()), "mean_brake": float(brake.mean()),
+            "expert_mean_accel": float(np.mean([s["expert_accel"] for s in steps])),
             "last_steps": [{k: round(float(v), 3) for k, v in s.items()} for s in steps[-tail:]]
             if info.get("termination") == "off_track" else []}
 
@@ -83,7 +90,9 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(row)
         print(f"{seed}: {str(row['termination']):9} {row['laps']:.2f} laps, {row['steps']} steps, "
               f"max brake {row['max_brake']:.2f}, braking {row['braking_steps']} steps "
-              f"(the expert {row['expert_braking_steps']})")
+              f"(the expert {row['expert_braking_steps']}), {row['brake_on_throttle_steps']} of "
+              f"them on the throttle; mean accel {row['mean_accel']:.2f} (the expert "
+              f"{row['expert_mean_accel']:.2f}), brake {row['mean_brake']:.2f}")
         for s in row["last_steps"]:
             print(f"    s {s['s']:7.1f} m  v {s['speed']:5.1f} m/s (expert's target "
                   f"{s['target_speed']:5.1f})  steer {s['steer']:5.2f} accel {s['accel']:4.2f} "
@@ -92,10 +101,16 @@ def main(argv: list[str] | None = None) -> int:
     summary = {"tracks": len(rows), "lapped": int(sum(lapped)),
                "max_brake": max(r["max_brake"] for r in rows),
                "braking_steps": sum(r["braking_steps"] for r in rows),
-               "expert_braking_steps": sum(r["expert_braking_steps"] for r in rows)}
+               "expert_braking_steps": sum(r["expert_braking_steps"] for r in rows),
+               "brake_on_throttle_steps": sum(r["brake_on_throttle_steps"] for r in rows),
+               "mean_accel": float(np.mean([r["mean_accel"] for r in rows])),
+               "expert_mean_accel": float(np.mean([r["expert_mean_accel"] for r in rows])),
+               "mean_brake": float(np.mean([r["mean_brake"] for r in rows]))}
     print(f"{summary['lapped']} of {summary['tracks']} lapped; max brake "
           f"{summary['max_brake']:.2f}; braking {summary['braking_steps']} steps, the expert "
-          f"{summary['expert_braking_steps']} in the same states")
+          f"{summary['expert_braking_steps']} in the same states; {summary['brake_on_throttle_steps']} "
+          f"steps braking on the throttle; mean accel {summary['mean_accel']:.2f} (the expert "
+          f"{summary['expert_mean_accel']:.2f}), mean brake {summary['mean_brake']:.2f}")
     out = Path(args.out or f"benchmarks/results/braking-{ckpt.parent.parent.name}-{ckpt.name}.json")
     out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out, json.dumps({"benchmark": "braking", "checkpoint": str(ckpt),
