@@ -33,6 +33,7 @@ from pixeldrive.policy import load_agent
 from pixeldrive.sim import Expert
 
 BRAKING = 0.1  # a brake above this counts as braking
+THROTTLE_ON = 0.5  # braking with the throttle above this counts as braking on the throttle
 
 
 def drive(env, agent, track_seed: int, tail: int) -> dict[str, Any]:
@@ -57,8 +58,8 @@ def drive(env, agent, track_seed: int, tail: int) -> dict[str, Any]:
             "laps": float(info.get("laps_done", 0.0)), "steps": len(steps),
             "max_brake": float(brake.max()), "braking_steps": int((brake > BRAKING).sum()),
             "expert_braking_steps": sum(s["expert_brake"] > BRAKING for s in steps),
-            # a brake pressed against a throttle above half: speed thrown away on purpose
-            "brake_on_throttle_steps": int(((brake > BRAKING) & (accel > 0.5)).sum()),
+            # the engine pushing against the brake: the car slows by the difference only
+            "brake_on_throttle_steps": int(((brake > BRAKING) & (accel > THROTTLE_ON)).sum()),
             "mean_accel": float(accel.mean()), "mean_brake": float(brake.mean()),
             "expert_mean_accel": float(np.mean([s["expert_accel"] for s in steps])),
             "last_steps": [{k: round(float(v), 3) for k, v in s.items()} for s in steps[-tail:]]
