@@ -125,6 +125,7 @@ def build_actor_critic(
     critic_hidden: int | None | str = "same",
     critic_batch_norm: bool | None = None,
     precision: str = "fp32",
+    brake_releases_throttle: bool = False,
 ) -> ActorCritic:
     """Actor and critic (a ``TwinCritic`` when ``twin``) for DDPG/TD3.
 
@@ -133,7 +134,8 @@ def build_actor_critic(
     ``twin_share_encoder``. ``hidden`` is the hidden width of the actor head (and of the
     critic head unless ``critic_hidden`` is given); ``batch_norm`` adds BatchNorm1d before
     the last layer of the actor head (and of the critic head unless ``critic_batch_norm``
-    is given). The critic returns ``(B, 1)``.
+    is given). ``brake_releases_throttle`` goes to the actor head. The critic returns
+    ``(B, 1)``.
     """
     if action_dim != ACTION_DIM:
         raise ValueError(
@@ -152,7 +154,8 @@ def build_actor_critic(
     def critic_head() -> CriticHead:
         return CriticHead(n_features, action_dim, hidden=c_hidden, batch_norm=c_bn)
 
-    actor = Actor(actor_encoder, ActorHead(n_features, hidden=hidden, batch_norm=batch_norm))
+    actor = Actor(actor_encoder, ActorHead(n_features, hidden=hidden, batch_norm=batch_norm,
+                                           brake_releases_throttle=brake_releases_throttle))
     critic: Critic | TwinCritic
     if twin:
         encoder1 = critic_encoder()

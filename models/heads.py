@@ -85,6 +85,27 @@ class DuelingQHead(nn.Module):
         return value + advantage - advantage.mean(dim=1, keepdim=True)
 
 
+def release_throttle(actions: torch.Tensor) -> torch.Tensor:
+    """``(B, 3)`` actions with the throttle scaled by ``1 − brake``.
+
+    The car's engine and brakes add up (a full throttle under half brake still pushes with
+    most of the engine's force), so a policy that brakes without lifting off barely slows.
+    Applied to the actor's output and to every action the agent takes or evaluates, this
+    keeps the two pedals from working against each other. It scales, so it is applied once,
+    to the squashed outputs; `limit_throttle` keeps noisy actions in the same set.
+    """
+    scaled = actions[:, ACCEL : ACCEL + 1] * (1.0 - actions[:, BRAKE : BRAKE + 1])
+    return torch.cat([actions[:, :ACCEL], scaled, actions[:, BRAKE:]], dim=1)
+
+
+def limit_throttle(actions: torch.Tensor) -> torch.Tensor:
+    """``(B, 3)`` actions with the throttle capped at ``1 − brake``: the set that
+    `release_throttle` maps onto, and a no-op on actions already in it — for actions with
+    noise added after the actor."""
+    capped = torch.minimum(actions[:, ACCEL : ACCEL + 1], 1.0 - actions[:, BRAKE : BRAKE + 1])
+    return torch.cat([actions[:, :ACCEL], capped, actions[:, BRAKE:]], dim=1)
+
+
 class ActorHead(nn.Module):
     """Deterministic policy head: ``(B, in_features) -> (B, 3)`` = (steer, accel, brake).
 
@@ -97,11 +118,16 @@ class ActorHead(nn.Module):
     0.7 and brake at 0.05: with both pedals at 0.5 the brakes win and an untrained car
     never moves, which starves exploration of anything to learn from.
 
+    With ``brake_releases_throttle`` the squashed throttle is scaled by ``1 − brake``, so
+    the actor cannot press both pedals at once: a gradient that asks for more brake takes
+    the throttle off with it (see `release_throttle`).
+
     With batch norm the head needs a batch of at least 2 in train mode; act in eval mode.
     """
 
     def __init__(self, features: int, hidden: int | None = 600, batch_norm: bool = False,
-                 initial_action: tuple[float, float, float] = (0.0, 0.7, 0.05)) -> None:
+                 initial_action: tuple[float, float, float] = (0.0, 0.7, 0.05),
+                 brake_releases_throttle: bool = False) -> None:
         super().__init__()
         _check_sizes("ActorHead", features=features, hidden=hidden)
         steer0, accel0, brake0 = initial_action
@@ -128,13 +154,14 @@ class ActorHead(nn.Module):
         self.hidden = hidden
         self.batch_norm = batch_norm
         self.action_dim = ACTION_DIM
+        self.brake_releases_throttle = brake_releases_throttle
 
-    @staticmethod
-    def squash(raw: torch.Tensor) -> torch.Tensor:
+    def squash(self, raw: torch.Tensor) -> torch.Tensor:
         """Map unbounded ``(B, 3)`` outputs into the controller ranges."""
         steer = torch.tanh(raw[:, STEER : STEER + 1])
         pedals = torch.sigmoid(raw[:, ACCEL : BRAKE + 1])
-        return torch.cat([steer, pedals], dim=1)
+        actions = torch.cat([steer, pedals], dim=1)
+        return release_throttle(actions) if self.brake_releases_throttle else actions
 
     def raw(self, features: torch.Tensor) -> torch.Tensor:
         """The outputs before squashing, ``(B, 3)``: what a saturation penalty acts on."""

@@ -128,6 +128,9 @@ class NetworkConfig(_Strict):
     dueling: bool = False
     batch_norm: bool = False
     share_encoder: bool = True  # actor and critic share one encoder (trained by the critic)
+    # ddpg/td3: the actor's throttle is scaled by 1 − brake (and noisy actions capped at it),
+    # so braking lifts off the throttle instead of fighting it
+    brake_releases_throttle: bool = False
     state_hidden: tuple[int, int] = (300, 600)
     # the pixel encoder's arithmetic: bf16 autocast is 2-3x faster where the CPU has native
     # bf16 (weights stay float32; heads run in float32); auto picks it when available
@@ -283,7 +286,12 @@ class TrainConfig(_Strict):
         if self.discrete and self.demonstrations and self.demonstrations.bc_weight:
             fail("demonstrations.bc_weight", f"cloning during RL is for ddpg/td3; {self.algorithm} "
                  "imitates through its margin loss in pretraining")
+        if self.critic is not None and self.critic.brake_releases_throttle:
+            fail("critic.brake_releases_throttle", "the actor's pedals; set it under network")
         if self.discrete:
+            if self.network.brake_releases_throttle:
+                fail("network.brake_releases_throttle", f"for ddpg/td3's actor; {self.algorithm}"
+                     " picks from env.discrete's actions")
             if self.critic is not None:
                 fail("critic", f"{self.algorithm} has no critic network; remove the section")
             if self.strategy.method != "epsilon_greedy":

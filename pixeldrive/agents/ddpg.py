@@ -16,7 +16,7 @@ import torch
 from torch import nn
 
 from models import build_actor_critic
-from models.heads import ActorHead
+from models.heads import ACCEL, BRAKE
 
 from ..config import TrainConfig
 from .base import (
@@ -72,6 +72,7 @@ class DDPGAgent(Agent):
             critic_hidden=critic.hidden,
             critic_batch_norm=critic.batch_norm,
             precision=resolve_precision(net.precision, device),
+            brake_releases_throttle=net.brake_releases_throttle,
         ).to(self.device)
         self.target = deepcopy(self.ac)
         self.target.requires_grad_(False)
@@ -114,7 +115,14 @@ class DDPGAgent(Agent):
 
     def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
         a = self.policy(obs)
-        return self.explorer.select(a) if explore else a.astype(np.float32)
+        return self._feasible(self.explorer.select(a)) if explore else a.astype(np.float32)
+
+    def _feasible(self, a: np.ndarray) -> np.ndarray:
+        """With `network.brake_releases_throttle`, the throttle capped at 1 − brake: the
+        critic then learns only from actions the actor itself can output."""
+        if self.cfg.network.brake_releases_throttle:
+            a[ACCEL] = min(a[ACCEL], 1.0 - a[BRAKE])
+        return a
 
     def random_action(self) -> np.ndarray:
         """Uniform controls; with `strategy.random_brake` P the brake is pressed (uniformly)
@@ -123,8 +131,8 @@ class DDPGAgent(Agent):
         a = self.rng.uniform(ACTION_LOW, ACTION_HIGH).astype(np.float32)
         p = self.cfg.strategy.random_brake
         if p is not None and self.rng.random() >= p:
-            a[2] = 0.0
-        return a
+            a[BRAKE] = 0.0
+        return self._feasible(a)
 
     def episode_start(self) -> None:
         self.explorer.reset()
@@ -208,7 +216,7 @@ class DDPGAgent(Agent):
                 else tuple(x.detach() for x in critic_f)
             )
         raw = ac.actor.raw_from_features(actor_f)
-        a = ActorHead.squash(raw)
+        a = ac.actor.head.squash(raw)
         q = self._actor_q(f_c, a)
         if self.bc_batches is None or not self.bc_weight:
             loss = -q.mean()

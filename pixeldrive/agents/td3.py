@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import torch
 
+from models.heads import limit_throttle
+
 from .base import td_loss
 from .ddpg import ACTION_HIGH, ACTION_LOW, DDPGAgent
 
@@ -25,6 +27,8 @@ class TD3Agent(DDPGAgent):
         low = torch.as_tensor(ACTION_LOW, device=next_a.device)
         high = torch.as_tensor(ACTION_HIGH, device=next_a.device)
         next_a = torch.max(torch.min(next_a + noise, high), low)
+        if self.cfg.network.brake_releases_throttle:
+            next_a = limit_throttle(next_a)
         q1, q2 = t.critic.q_from_features(f, next_a)
         return torch.min(q1, q2).squeeze(1)
 

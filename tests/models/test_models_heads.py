@@ -7,6 +7,7 @@ import torch
 from torch import nn
 
 from models import ActorHead, CriticHead, DuelingQHead, QHead
+from models.heads import limit_throttle, release_throttle
 
 FEATURES = 64
 
@@ -87,11 +88,39 @@ def test_actor_head_respects_ranges_for_huge_inputs(scale: float) -> None:
 def test_actor_squash_uses_tanh_for_steer_and_sigmoid_for_pedals() -> None:
     raw = torch.tensor([[-100.0, -100.0, -100.0], [0.0, 0.0, 0.0], [100.0, 100.0, 100.0]])
     expected = torch.tensor([[-1.0, 0.0, 0.0], [0.0, 0.5, 0.5], [1.0, 1.0, 1.0]])
-    torch.testing.assert_close(ActorHead.squash(raw), expected)
+    torch.testing.assert_close(ActorHead(FEATURES).squash(raw), expected)
     raw = torch.tensor([[0.3, -0.7, 1.2]])
     expected = torch.tensor([[torch.tanh(torch.tensor(0.3)), 0.0, 0.0]])
     expected[0, 1:] = torch.sigmoid(torch.tensor([-0.7, 1.2]))
-    torch.testing.assert_close(ActorHead.squash(raw), expected)
+    torch.testing.assert_close(ActorHead(FEATURES).squash(raw), expected)
+
+
+def test_release_throttle_scales_and_limit_throttle_caps() -> None:
+    a = torch.tensor([[0.3, 1.0, 0.0], [-0.2, 0.8, 0.5], [0.0, 0.6, 1.0]])
+    released = release_throttle(a)
+    torch.testing.assert_close(released, torch.tensor([[0.3, 1.0, 0.0], [-0.2, 0.4, 0.5],
+                                                       [0.0, 0.0, 1.0]]))
+    torch.testing.assert_close(limit_throttle(a), torch.tensor([[0.3, 1.0, 0.0], [-0.2, 0.5, 0.5],
+                                                                [0.0, 0.0, 1.0]]))
+    torch.testing.assert_close(limit_throttle(released), released)  # a no-op inside the set
+
+
+def test_an_actor_whose_brake_releases_the_throttle_never_presses_both() -> None:
+    head = ActorHead(FEATURES, hidden=32, brake_releases_throttle=True)
+    with torch.no_grad():
+        head.out.weight.normal_(0.0, 1.0)
+    actions = head(torch.randn(512, FEATURES))
+    accel, brake = actions[:, 1], actions[:, 2]
+    assert (accel <= 1 - brake + 1e-6).all()
+    assert brake.max() > 0.5 and accel.max() > 0.5  # both pedals still reach far
+    # more brake takes throttle off: the brake's raw output has a negative gradient on accel
+    raw = torch.zeros(1, 3, requires_grad=True)
+    head.squash(raw)[0, 1].backward()
+    assert raw.grad[0, 2] < 0 and raw.grad[0, 1] > 0
+    plain = ActorHead(FEATURES, hidden=32)
+    raw = torch.zeros(1, 3, requires_grad=True)
+    plain.squash(raw)[0, 1].backward()
+    assert raw.grad[0, 2] == 0
 
 
 @pytest.mark.parametrize("hidden", [600, None])

@@ -126,3 +126,52 @@ def test_the_td3_agent_pulses_the_brake_only_when_asked() -> None:
         assert 0.15 < changed.mean() < 0.35  # 0.1 × 3 / (1 + 0.1 × 3) ≈ 0.23 of the steps
         assert np.all(explored[changed, 1] == 0.0)  # throttle released
         assert np.all(explored[changed, 0] == policy[0])  # steering left to the policy
+
+
+@pytest.mark.parametrize("algorithm", ["ddpg", "td3"])
+def test_with_brake_releases_throttle_no_action_presses_both_pedals(algorithm: str) -> None:
+    obs = np.zeros(OBS, np.uint8)
+    agent = agent_for(algorithm, **{"network.brake_releases_throttle": True,
+                                    "strategy.random_start": True, "strategy.random_brake": 0.5,
+                                    "strategy.sigma": [0.3, 0.3, 0.6]})
+    head = agent.ac.actor.head
+    with torch.no_grad():
+        head.out.bias.copy_(torch.tensor([0.0, 3.0, 0.0]))  # throttle 0.95, brake 0.5
+    policy = agent.act(obs, explore=False)
+    assert abs(policy[1] - 0.95 * 0.5) < 0.02  # the actor's own output: throttle × (1 − brake)
+    explored = np.array([agent.act(obs, explore=True) for _ in range(500)])
+    randoms = np.array([agent.random_action() for _ in range(500)])
+    for actions in (explored, randoms):
+        assert np.all(actions[:, 1] <= 1 - actions[:, 2] + 1e-6)
+        assert np.mean(actions[:, 2] > 0.3) > 0.2  # the noise still brakes hard, often
+    # without the switch the same noise brakes on the throttle
+    plain = agent_for(algorithm, **{"strategy.random_start": True, "strategy.random_brake": 0.5})
+    randoms = np.array([plain.random_action() for _ in range(500)])
+    assert np.any(randoms[:, 1] > 1 - randoms[:, 2] + 0.1)
+
+
+def test_td3_target_smoothing_keeps_the_throttle_under_the_brake() -> None:
+    agent = agent_for("td3", **{"network.brake_releases_throttle": True,
+                                "td3.policy_noise": 0.5, "td3.noise_clip": 0.5})
+    seen = []
+    critic = agent.target.critic
+    original = critic.q_from_features
+
+    def record(features, actions):
+        seen.append(actions.clone())
+        return original(features, actions)
+
+    critic.q_from_features = record
+    with torch.no_grad():
+        agent.target.actor.head.out.bias.copy_(torch.tensor([0.0, 3.0, 0.0]))
+        agent._target_value(torch.from_numpy(batch(np.random.default_rng(1), 64).next_obs))
+    a = seen[0]
+    assert (a[:, 1] <= 1 - a[:, 2] + 1e-6).all()
+    assert (a[:, 2] > 0.7).any()  # the smoothing noise did move the brake
+
+
+@pytest.mark.parametrize("algorithm,key", [("d3qn", "network.brake_releases_throttle"),
+                                           ("td3", "critic.brake_releases_throttle")])
+def test_brake_releases_throttle_is_rejected_where_it_does_nothing(algorithm, key) -> None:
+    with pytest.raises(ValueError, match=key):
+        make_config(algorithm, **{key: True})
