@@ -27,10 +27,10 @@ import numpy as np
 import torch
 
 from pixeldrive.checkpoint import CheckpointError, atomic_write_text
-from pixeldrive.config import parse_seed_list
 from pixeldrive.envs.factory import make_env
 from pixeldrive.policy import load_agent
 from pixeldrive.sim import Expert
+from pixeldrive.sim.seeds import parse_seed_list
 
 BRAKING = 0.1  # a brake above this counts as braking
 THROTTLE_ON = 0.5  # braking with the throttle above this counts as braking on the throttle

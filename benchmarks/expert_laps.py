@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pixeldrive.config import parse_seed_list
 from pixeldrive.sim import Expert, RaceSim, get_track
+from pixeldrive.sim.seeds import parse_seed_list
 
 
 def drive(track) -> dict:

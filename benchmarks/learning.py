@@ -50,8 +50,8 @@ from typing import Any
 import torch
 
 from pixeldrive.checkpoint import CheckpointError, atomic_write_text, read_meta, resolve_checkpoint
-from pixeldrive.config import parse_seed_list
 from pixeldrive.report import read_jsonl
+from pixeldrive.sim.seeds import parse_seed_list
 from pixeldrive.train import Trainer, load_run_config, truncate_jsonl
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

@@ -15,11 +15,12 @@ import numpy as np
 from learning_common import EVAL_SEED, METRICS, curve_row, parse_sets, read_json, train_config
 
 from pixeldrive.checkpoint import atomic_write_text
-from pixeldrive.config import parse_seed_list, set_dotted
+from pixeldrive.config import set_dotted
 from pixeldrive.envs.factory import make_env
 from pixeldrive.envs.wrappers import RandomBrakeSampling
 from pixeldrive.evaluate import evaluate
 from pixeldrive.report import read_jsonl
+from pixeldrive.sim.seeds import parse_seed_list
 
 SB3_ENTRIES = {"sb3-dqn": ("DQN", "dqn", "stable-baselines3 DQN('CnnPolicy'), 1053 controls"),
                "sb3-td3": ("TD3", "td3", "stable-baselines3 TD3('CnnPolicy')")}

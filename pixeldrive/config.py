@@ -30,48 +30,6 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", validate_assignment=True)
 
 
-def parse_seed_list(value: int | str | list[int]) -> list[int | str]:
-    """`7`, `"0-49"`, `"1,5,9"`, `"0-9,20-29"`, `"oval"` or a list of ints → track seeds.
-
-    Named tracks (circle, oval, classic) may stand among the seeds, and `m` before a seed, a
-    range or a name gives the mirrored tracks (right-hand corners): `"0-49,m0-49"`.
-    """
-    from .sim.track import MIRROR_PREFIX, NAMED_TRACKS
-
-    if isinstance(value, bool):
-        raise ValueError("track seeds must be integers, not a boolean")
-    max_seeds = 100_000
-    if isinstance(value, int):
-        return [value]
-    if isinstance(value, list):
-        if not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
-            raise ValueError("a list of track seeds must hold integers only")
-        return list(value)
-    out: list[int | str] = []
-    for part in str(value).split(","):
-        part = part.strip()
-        if not part:
-            continue
-        if part in NAMED_TRACKS:
-            out.append(part)
-        elif part.startswith(MIRROR_PREFIX) and ((rest := part[len(MIRROR_PREFIX):])[:1].isdigit()
-                                                 or rest in NAMED_TRACKS):
-            out.extend(f"{MIRROR_PREFIX}{t}" for t in parse_seed_list(rest))
-        elif "-" in part[1:]:
-            lo, hi = part.split("-", 1) if not part.startswith("-") else part.rsplit("-", 1)
-            a, b = int(lo), int(hi)
-            if b < a:
-                raise ValueError(f"range {part!r} runs backwards")
-            if b - a >= max_seeds:
-                raise ValueError(f"range {part!r} holds more than {max_seeds:,} tracks")
-            out.extend(range(a, b + 1))
-        else:
-            out.append(int(part))
-    if not out:
-        raise ValueError(f"no track seeds in {value!r}")
-    return out
-
-
 class DiscreteConfig(_Strict):
     steer: int = Field(13, ge=2, le=64)
     accel: int = Field(9, ge=1, le=32)
@@ -110,6 +68,8 @@ class EnvConfig(_Strict):
     @field_validator("track_seeds", "eval_track_seeds", mode="before")
     @classmethod
     def _seeds(cls, v: Any) -> Any:
+        from .sim.seeds import parse_seed_list  # the sim loads only once a config names tracks
+
         parse_seed_list(v)
         return v
 

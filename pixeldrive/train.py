@@ -43,10 +43,11 @@ from .checkpoint import (
     resolve_checkpoint,
     save_checkpoint,
 )
-from .config import TrainConfig, dump_config, parse_seed_list, validate_config
+from .config import TrainConfig, dump_config, validate_config
 from .envs.factory import make_env
 from .envs.wrappers import mirror_action
 from .evaluate import evaluate
+from .sim.seeds import parse_seed_list
 from .stopping import StopFlag
 
 

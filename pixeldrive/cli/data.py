@@ -123,7 +123,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _tracks(value: str) -> int | str | list[int | str]:
-    from ..config import parse_seed_list
+    from ..sim.seeds import parse_seed_list
 
     try:
         parts = parse_seed_list(value)

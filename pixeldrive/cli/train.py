@@ -188,10 +188,10 @@ def run_train(args: argparse.Namespace) -> int:
 
 
 def run_eval(args: argparse.Namespace) -> int:
-    from ..config import parse_seed_list
     from ..envs.factory import make_env
     from ..evaluate import evaluate
     from ..policy import greedy, load_agent
+    from ..sim.seeds import parse_seed_list
 
     set_threads(args.threads)
     cfg, agent, ckpt = load_agent(args.checkpoint, args.device)

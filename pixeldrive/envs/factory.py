@@ -5,7 +5,8 @@ from __future__ import annotations
 import gymnasium as gym
 from gymnasium import spaces
 
-from ..config import EnvConfig, parse_seed_list
+from ..config import EnvConfig
+from ..sim.seeds import parse_seed_list
 from .preprocess import PixelPreprocess
 from .race import RaceEnv
 from .wrappers import DiscretizeControls

@@ -111,7 +111,7 @@ def test_a_mirrored_track_turns_the_other_way_with_the_same_corners():
 
 
 def test_track_seed_lists_take_mirrored_seeds_ranges_and_names():
-    from pixeldrive.config import parse_seed_list
+    from pixeldrive.sim.seeds import parse_seed_list
 
     assert parse_seed_list("3-4,m7-8,m2,moval,oval") == [3, 4, "m7", "m8", "m2", "moval",
                                                         "oval"]
