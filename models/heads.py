@@ -88,11 +88,10 @@ class DuelingQHead(nn.Module):
 def release_throttle(actions: torch.Tensor) -> torch.Tensor:
     """``(B, 3)`` actions with the throttle scaled by ``1 − brake``.
 
-    The car's engine and brakes add up (a full throttle under half brake still pushes with
-    most of the engine's force), so a policy that brakes without lifting off barely slows.
-    Applied to the actor's output and to every action the agent takes or evaluates, this
-    keeps the two pedals from working against each other. It scales, so it is applied once,
-    to the squashed outputs; `limit_throttle` keeps noisy actions in the same set.
+    The car's engine and brakes add up (at 20 m/s a full throttle under half brake still
+    speeds the car up), so a policy that brakes without lifting off barely slows. Applied to
+    the actor's squashed outputs, this keeps the two pedals from working against each other.
+    It scales, so it is applied once; `limit_throttle` keeps noisy actions in the same set.
     """
     scaled = actions[:, ACCEL : ACCEL + 1] * (1.0 - actions[:, BRAKE : BRAKE + 1])
     return torch.cat([actions[:, :ACCEL], scaled, actions[:, BRAKE:]], dim=1)
