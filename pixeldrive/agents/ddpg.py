@@ -16,7 +16,7 @@ import torch
 from torch import nn
 
 from models import build_actor_critic
-from models.heads import ACCEL, BRAKE
+from models.heads import BRAKE, limit_throttle
 
 from ..config import TrainConfig
 from .base import (
@@ -121,7 +121,7 @@ class DDPGAgent(Agent):
         """With `network.brake_releases_throttle`, the throttle capped at 1 − brake: the
         critic then learns only from actions the actor itself can output."""
         if self.cfg.network.brake_releases_throttle:
-            a[ACCEL] = min(a[ACCEL], 1.0 - a[BRAKE])
+            return limit_throttle(torch.from_numpy(a[None]))[0].numpy()
         return a
 
     def random_action(self) -> np.ndarray:
