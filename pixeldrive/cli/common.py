@@ -3,8 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
+import threading
+from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING
 
 from rich.console import Console
+
+if TYPE_CHECKING:
+    from rich.progress import Progress
 
 console = Console(stderr=True, soft_wrap=True, highlight=False)
 
@@ -27,3 +35,48 @@ def set_threads(threads: int | None) -> None:
         import torch
 
         torch.set_num_threads(threads)
+
+
+def human_size(n: float) -> str:
+    """A byte count for people: 512 B, 3.4 MiB."""
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if n < 1024 or unit == "GiB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024
+    return f"{n:.1f} GiB"
+
+
+def progress_bar(what: str) -> Progress:
+    """A transient step counter on stderr; its task takes a `status` field."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    return Progress(TextColumn(f"[bold]{what}[/bold]"), BarColumn(), MofNCompleteColumn(),
+                    TextColumn("{task.fields[status]}"), console=console, transient=True)
+
+
+@contextlib.contextmanager
+def ctrl_c_at_step_boundary() -> Iterator[Callable[[], None]]:
+    """Ctrl-C stops long work at the next step, where stopping is clean; a second one at once.
+
+    A KeyboardInterrupt raised anywhere, say in a finalizer run by the garbage collector, can
+    be swallowed there; a flag checked between steps cannot.
+    """
+    pressed = threading.Event()
+
+    def handler(signum, frame) -> None:
+        if pressed.is_set():
+            raise KeyboardInterrupt
+        pressed.set()
+
+    def check() -> None:
+        if pressed.is_set():
+            raise KeyboardInterrupt
+
+    if threading.current_thread() is not threading.main_thread():
+        yield check  # signal handlers can only be set from the main thread
+        return
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield check
+    finally:
+        signal.signal(signal.SIGINT, previous)

@@ -3,17 +3,20 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import math
-import signal
-import threading
-from collections.abc import Callable, Iterator
 
 import numpy as np
 from rich.markup import escape
 
-from .common import console, set_threads, threads_arg
+from .common import (
+    console,
+    ctrl_c_at_step_boundary,
+    human_size,
+    progress_bar,
+    set_threads,
+    threads_arg,
+)
 
 DATASET_HELP = ("a dataset folder: manifest.json plus episodes/episode_NNNNNN.h5, one HDF5 file "
                 "per episode (docs/datasets.md)")
@@ -152,49 +155,6 @@ def _positions(value: str) -> list[int]:
         raise argparse.ArgumentTypeError(f"{value!r}: give episode positions like 0,2,5") from None
 
 
-def _size(n: float) -> str:
-    for unit in ("B", "KiB", "MiB", "GiB"):
-        if n < 1024 or unit == "GiB":
-            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
-        n /= 1024
-    return f"{n:.1f} GiB"
-
-
-def _bar(what: str):
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
-
-    return Progress(TextColumn(f"[bold]{what}[/bold]"), BarColumn(), MofNCompleteColumn(),
-                    TextColumn("{task.fields[status]}"), console=console, transient=True)
-
-
-@contextlib.contextmanager
-def _ctrl_c_at_step_boundary() -> Iterator[Callable[[], None]]:
-    """Ctrl-C stops long work at the next step, where stopping is clean; a second one at once.
-
-    A KeyboardInterrupt raised anywhere, say in a finalizer run by the garbage collector, can
-    be swallowed there; a flag checked between steps cannot.
-    """
-    pressed = threading.Event()
-
-    def handler(signum, frame) -> None:
-        if pressed.is_set():
-            raise KeyboardInterrupt
-        pressed.set()
-
-    def check() -> None:
-        if pressed.is_set():
-            raise KeyboardInterrupt
-
-    if threading.current_thread() is not threading.main_thread():
-        yield check  # signal handlers can only be set from the main thread
-        return
-    previous = signal.signal(signal.SIGINT, handler)
-    try:
-        yield check
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
 def _labeller(args: argparse.Namespace, env, agent_cfg):
     """The controller whose answers are stored (--label), as an action of `env`, or None."""
     if args.label is None:
@@ -251,10 +211,10 @@ def run_record(args: argparse.Namespace) -> int:
         args.out, env, source="sim", force=args.force, rewards="torcs",
         preprocessing={"renderer": "pixeldrive sim camera, gray", "camera": view["camera"],
                        "raw": "480x360 RGB render" if args.raw else None})
-    with writer, _ctrl_c_at_step_boundary() as check_ctrl_c:
+    with writer, ctrl_c_at_step_boundary() as check_ctrl_c:
         if writer.existing_episodes:
             console.print(f"appending to {args.out} ({writer.existing_episodes} episodes there)")
-        bar = _bar("record")
+        bar = progress_bar("record")
         task = bar.add_task("record", total=args.episodes, status="")
 
         def step(k: int, steps: int) -> None:
@@ -360,7 +320,7 @@ def run_info(args: argparse.Namespace) -> int:
     console.print(f"episodes {len(ds)}  steps {steps:,}  frames {row['frames']:,} "
                   f"({ds.frame_shape[0]}×{ds.frame_shape[1]} gray, stack {ds.stack})  "
                   f"with colour frames: {row['raw_episodes']}")
-    console.print(f"size on disk {_size(row['size_bytes'])}  gray frame {bpf:,.0f} B stored vs "
+    console.print(f"size on disk {human_size(row['size_bytes'])}  gray frame {bpf:,.0f} B stored vs "
                   f"{RAW_FRAME_BYTES:,} B raw ({RAW_FRAME_BYTES / max(bpf, 1):.1f}× smaller)")
     console.print(f"sequential read {row['read_frames_per_s']:,.0f} frames/s")
     return 0
@@ -370,7 +330,7 @@ def run_verify(args: argparse.Namespace) -> int:
     from ..data import Dataset
 
     ds = Dataset(args.dataset)
-    bar = _bar("verify")
+    bar = progress_bar("verify")
     task = bar.add_task("verify", total=max(1, len(ds)), status="")
     with bar:
         report = ds.verify(on_episode=lambda k, n: bar.update(task, completed=k))
@@ -390,14 +350,14 @@ def run_verify(args: argparse.Namespace) -> int:
 def run_import(args: argparse.Namespace) -> int:
     from ..data import import_folder
 
-    bar = _bar("import")
+    bar = progress_bar("import")
     task = bar.add_task("import", total=None, status="")
 
     def row(k: int, n: int) -> None:
         check_ctrl_c()
         bar.update(task, completed=k, total=n)
 
-    with bar, _ctrl_c_at_step_boundary() as check_ctrl_c:
+    with bar, ctrl_c_at_step_boundary() as check_ctrl_c:
         s = import_folder(args.images_dir, args.csv, args.mapping, out=args.out,
                           preset=args.preset, force=args.force, raw=args.raw, size=args.size,
                           fps=args.fps, on_row=row)
