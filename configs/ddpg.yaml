@@ -1,5 +1,6 @@
-# DDPG from 4x128x128 pixels: tanh steer, sigmoid accel and brake; the td3 preset's start and
-# Gaussian noise (the seeds' OU noise with the old start left the actor standing still).
+# DDPG from 4x128x128 pixels: tanh steer, sigmoid accel and brake, the throttle released by the
+# brake; the td3 preset's start and Gaussian noise (the seeds' OU noise with the old start left
+# the actor standing still).
 algorithm: ddpg
 env:
   source: sim
@@ -21,6 +22,9 @@ network:                 # the actor (and the shared encoder)
   hidden: 600
   batch_norm: false
   share_encoder: true    # one CNN; the critic loss trains it
+  # more brake is less throttle (1 - brake scales it): with two free pedals the laps braked
+  # against the throttle and stayed under 0.8x the expert's speed
+  brake_releases_throttle: true
 critic:
   hidden: 600
   batch_norm: false
