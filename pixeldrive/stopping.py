@@ -11,13 +11,14 @@ from typing import Any
 class StopFlag:
     """Turns the first SIGINT/SIGTERM into a request to stop cleanly; a second SIGINT aborts."""
 
-    def __init__(self) -> None:
+    def __init__(self, signals: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM)) -> None:
         self.requested: str | None = None
+        self._signals = signals
         self._previous: dict[int, Any] = {}
 
     def __enter__(self) -> StopFlag:
         if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
+            for sig in self._signals:
                 self._previous[sig] = signal.signal(sig, self._handle)
         return self
 

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import signal
-import threading
 from collections.abc import Callable, Iterator
 from typing import TYPE_CHECKING
 
@@ -57,26 +55,19 @@ def progress_bar(what: str) -> Progress:
 @contextlib.contextmanager
 def ctrl_c_at_step_boundary() -> Iterator[Callable[[], None]]:
     """Ctrl-C stops long work at the next step, where stopping is clean; a second one at once.
+    Yields the check to call between steps.
 
     A KeyboardInterrupt raised anywhere, say in a finalizer run by the garbage collector, can
-    be swallowed there; a flag checked between steps cannot.
+    be swallowed there; a flag checked between steps cannot. The flag is the Trainer's
+    `StopFlag`, which leaves signal handlers alone outside the main thread.
     """
-    pressed = threading.Event()
+    import signal
 
-    def handler(signum, frame) -> None:
-        if pressed.is_set():
-            raise KeyboardInterrupt
-        pressed.set()
+    from ..stopping import StopFlag
 
-    def check() -> None:
-        if pressed.is_set():
-            raise KeyboardInterrupt
+    with StopFlag((signal.SIGINT,)) as stop:
+        def check() -> None:
+            if stop.requested:
+                raise KeyboardInterrupt
 
-    if threading.current_thread() is not threading.main_thread():
-        yield check  # signal handlers can only be set from the main thread
-        return
-    previous = signal.signal(signal.SIGINT, handler)
-    try:
         yield check
-    finally:
-        signal.signal(signal.SIGINT, previous)
