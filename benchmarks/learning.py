@@ -23,8 +23,8 @@ which SB3 explores with, then brakes at the same rate as our epsilon-greedy's ra
 
 Choosing a run's best checkpoint on the held-out tracks would make its held-out figures
 optimistic. With `--pick-tracks 2000-2019` every evaluation is repeated on those tracks,
-`checkpoints/best` is ranked there (lap completion, then return), and each run's summary
-gives the held-out figures of the evaluation chosen (`picked_*`).
+`checkpoints/best` is ranked there (lap completion, then speed if it laps, then return), and
+each run's summary gives the held-out figures of the evaluation chosen (`picked_*`).
 
 In pieces: rerunning with the same `--keep DIR` resumes unfinished runs (ours from the
 Trainer's latest checkpoint, SB3's from the model saved at its last evaluation) and skips

@@ -122,8 +122,8 @@ def run_sb3(name: str, seed: int, args, run_dir: Path, record) -> list[dict]:
                "updates": model._n_updates, "train_wall_s": train_s}
         if pick_seeds:
             pick = drive(pick_seeds)
-            row.update(pick_lap_completion_rate=pick["lap_completion_rate"],
-                       pick_mean_return=pick["mean_return"])
+            row.update({f"pick_{k}": pick[k] for k in ("lap_completion_rate", "mean_speed",
+                                                        "mean_return")})
         row["eval_wall_s"] = time.perf_counter() - start
         with open(log, "a") as f:
             f.write(json.dumps({**row, "per_episode": res["per_episode"]}) + "\n")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from functools import lru_cache
 from typing import Any
 
@@ -11,6 +11,16 @@ import numpy as np
 
 from .sim import expert_lap, get_track
 from .sim.track import mirrored_base
+
+
+def eval_rank(result: Mapping[str, Any]) -> list[float]:
+    """How a run's evaluations are ranked for its `best` checkpoint (compared as lists): laps
+    completed first; at equal laps, the faster, if it laps at all; then the return. Speed, not
+    the return, breaks the tie because a lap's return hardly depends on its pace: the speed
+    reward per step, summed over the steps a lap takes, comes to about the lap's length."""
+    laps = float(result.get("lap_completion_rate") or 0.0)
+    speed = float(result.get("mean_speed") or 0.0) if laps > 0 else 0.0
+    return [laps, speed, float(result["mean_return"])]
 
 
 @lru_cache(maxsize=256)

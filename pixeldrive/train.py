@@ -46,7 +46,7 @@ from .checkpoint import (
 from .config import TrainConfig, dump_config, validate_config
 from .envs.factory import make_env
 from .envs.wrappers import mirror_action
-from .evaluate import evaluate
+from .evaluate import eval_rank, evaluate
 from .sim.seeds import parse_seed_list
 from .stopping import StopFlag
 
@@ -59,7 +59,7 @@ class Counters:
     wall_time: float = 0.0  # seconds of the run, evaluations included, summed over sessions
     eval_time: float = 0.0  # the part of wall_time spent in evaluations
     best_mean100: float = float("-inf")
-    best_eval: list[float] | None = None  # (lap completion, mean return) of `best`
+    best_eval: list[float] | None = None  # `eval_rank` of `best`
     returns: list[float] = field(default_factory=list)  # the last 100 episode returns
     demo_steps: int = 0  # demonstrated transitions learned from (not env steps)
     stop_reason: str | None = None
@@ -271,8 +271,12 @@ class Trainer:
         e = self.last_eval
         if not e or not e.get("episodes"):
             return
-        score = [float(e.get("lap_completion_rate") or 0.0), float(e["mean_return"])]
-        if self.counters.best_eval is None or score > self.counters.best_eval:
+        score, best = eval_rank(e), self.counters.best_eval
+        if best is not None and len(best) == 2:  # (laps, return): a run ranked before speed
+            better = [score[0], score[2]] > best
+        else:
+            better = best is None or score > best
+        if better:
             self.counters.best_eval = score
             self._best_pending = True
 

@@ -179,7 +179,7 @@ def run_train(args: argparse.Namespace) -> int:
                       f"{ev['lap_completion_rate']:.0%}, return {ev['mean_return']:.1f}")
     best = run_dir / "checkpoints" / "best"
     if best.is_file() and trainer.counters.best_eval:
-        laps, ret = trainer.counters.best_eval
+        laps, ret = trainer.counters.best_eval[0], trainer.counters.best_eval[-1]
         console.print(f"best eval: {best.read_text().strip()} (lap completion {laps:.0%}, "
                       f"return {ret:.1f}): --checkpoint {run_dir / 'best'}")
     console.print(f"report: {run_dir / 'report.png'}  (resume: pixeldrive train --resume "

@@ -119,7 +119,10 @@ def test_pick_tracks_choose_the_best_checkpoint_and_held_out_figures_report_it(
         for row in run["curve"]:
             assert math.isfinite(row["pick_mean_return"]), name
             assert 0.0 <= row["pick_lap_completion_rate"] <= 1.0, name
-        scores = [(r["pick_lap_completion_rate"], r["pick_mean_return"]) for r in run["curve"]]
+        assert all(r["pick_mean_speed"] >= 0.0 for r in run["curve"]), name
+        scores = [(r["pick_lap_completion_rate"],
+                   r["pick_mean_speed"] if r["pick_lap_completion_rate"] > 0 else 0.0,
+                   r["pick_mean_return"]) for r in run["curve"]]
         chosen = run["curve"][scores.index(max(scores))]
         assert run["summary"]["picked_steps"] == chosen["steps"], name
         assert run["summary"]["picked_mean_progress"] == chosen["mean_progress"], name
@@ -141,4 +144,25 @@ def test_pick_tracks_choose_the_best_checkpoint_and_held_out_figures_report_it(
     assert best["counters"]["steps"] == result["entries"]["dqn"]["seeds"]["0"]["summary"][
         "picked_steps"]
     assert best["counters"]["best_eval"] == list(max(
-        (p["lap_completion_rate"], p["mean_return"]) for p in picks))
+        (p["lap_completion_rate"], p["mean_speed"] if p["lap_completion_rate"] > 0 else 0.0,
+         p["mean_return"]) for p in picks))
+
+
+def test_the_pick_ranks_equal_laps_by_speed_and_points_without_a_pick_speed_by_return() -> None:
+    load_script()  # puts benchmarks/ on the path
+    from learning_report import picked
+
+    def point(steps: int, laps: float, ret: float, speed: float | None = None) -> dict:
+        row = {"steps": steps, "lap_completion_rate": laps, "mean_progress": laps,
+               "speed_vs_expert": 0.8, "pick_lap_completion_rate": laps, "pick_mean_return": ret}
+        return row if speed is None else {**row, "pick_mean_speed": speed}
+
+    # a full lap's return barely depends on pace: the faster of two that lap alike is picked
+    assert picked([point(10, 1.0, 1900.0, 15.0), point(20, 1.0, 1850.0, 17.0),
+                   point(30, 0.9, 2000.0, 20.0)])["picked_steps"] == 20
+    # without a lap, speed is not a merit: the return decides
+    assert picked([point(10, 0.0, 50.0, 30.0), point(20, 0.0, 60.0, 5.0)])["picked_steps"] == 20
+    # points recorded before the pick's speed was rank as their runs did, by return
+    assert picked([point(10, 1.0, 1900.0), point(20, 1.0, 1850.0)])["picked_steps"] == 10
+    assert picked([point(10, 1.0, 1900.0, 15.0), point(20, 1.0, 1900.0, 15.0)])[
+        "picked_steps"] == 10  # the first of equals, as the Trainer keeps it

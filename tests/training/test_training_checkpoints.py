@@ -316,16 +316,17 @@ def record_saves(monkeypatch: pytest.MonkeyPatch) -> list[str]:
 
 
 class ScriptedEvals(Trainer):
-    """Evaluations that score as told: (lap completion rate, mean return) in turn."""
+    """Evaluations that score as told: (lap completion rate, mean return[, mean speed]) in turn."""
 
     def __init__(self, *args, scores, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.scores = iter(scores)
 
     def run_eval(self) -> dict:
-        laps, ret = next(self.scores)
+        laps, ret, *speed = next(self.scores)
         self.last_eval = {"steps": self.counters.steps, "episodes": 1, "mean_progress": laps,
-                          "lap_completion_rate": laps, "mean_return": ret}
+                          "lap_completion_rate": laps, "mean_return": ret,
+                          "mean_speed": speed[0] if speed else 0.0}
         return self.last_eval
 
 
@@ -350,8 +351,35 @@ def test_best_points_at_the_checkpoint_of_the_best_evaluation_across_a_resume(
     cfg = load_run_config(run_dir / "a").model_copy(update={"total_steps": 100})
     ScriptedEvals(cfg, run_dir / "a", resume=True, scores=[(0.5, 0.9), (1.0, 0.0)]).train()
     best = resolve_checkpoint(run_dir / "a" / "best")
-    assert best.name == "step-000000100" and read_meta(best)["counters"]["best_eval"] == [1.0, 0.0]
+    assert best.name == "step-000000100" and \
+        read_meta(best)["counters"]["best_eval"] == [1.0, 0.0, 0.0]
     assert saved.count("step-000000100") == 1  # the best at the last step is the final save
+
+
+def test_best_between_equal_laps_is_the_faster_and_without_laps_the_higher_return(
+        run_dir: Path) -> None:
+    cfg = make_config("dqn", total_steps=100, start_training_at=20, evaluation_samples=1,
+                      eval_interval=20)
+    # 20 and 40: no lap, so speed does not count and 20's return wins; 60 laps as many as
+    # 80 and 100 but 80 is faster (at less return); 100 is as fast as 80 and no better
+    ScriptedEvals(cfg, run_dir, scores=[(0.0, 50.0, 5.0), (0.0, 40.0, 30.0), (0.5, 1.0, 10.0),
+                                        (0.5, 0.5, 12.0), (0.5, 0.4, 12.0)]).train()
+    best = resolve_checkpoint(run_dir / "best")
+    assert best.name == "step-000000080"
+    assert read_meta(best)["counters"]["best_eval"] == [0.5, 12.0, 0.5]
+
+
+def test_a_best_ranked_by_laps_and_return_alone_is_compared_so_after_a_resume(
+        run_dir: Path) -> None:
+    trainer = Trainer(make_config("dqn", total_steps=40, evaluation_samples=1), run_dir)
+    trainer.counters.best_eval = [0.5, 100.0]  # as checkpoints written before speed ranked
+    trainer.last_eval = {"steps": 10, "episodes": 1, "lap_completion_rate": 0.5,
+                         "mean_return": 90.0, "mean_speed": 25.0}
+    trainer._note_best()  # faster, but its (laps, return) is lower
+    assert trainer.counters.best_eval == [0.5, 100.0] and not trainer._best_pending
+    trainer.last_eval = {**trainer.last_eval, "mean_return": 110.0}
+    trainer._note_best()
+    assert trainer.counters.best_eval == [0.5, 25.0, 110.0] and trainer._best_pending
 
 
 # -- pruning old checkpoints ----------------------------------------------------------------

@@ -81,7 +81,8 @@ def test_a_short_run_writes_its_folder(run_dir: Path) -> None:
     # and the final one; `best` names the better evaluation's
     names = [p.name for p in load_every_checkpoint(run_dir)]
     assert names == ["step-000000080", "step-000000100", "step-000000160", "step-000000200"]
-    score = [(e["lap_completion_rate"], e["mean_return"]) for e in evals]
+    score = [(e["lap_completion_rate"], e["mean_speed"] if e["lap_completion_rate"] else 0.0,
+              e["mean_return"]) for e in evals]
     best = 200 if score[1] > score[0] else 100
     assert resolve_checkpoint(run_dir / "best").name == f"step-{best:09d}"
     assert (run_dir / "checkpoints" / "latest").read_text().strip() == "step-000000200"
