@@ -49,7 +49,9 @@ strategy:
   epsilon_decay: 0.000005       # per step: noise scale 1.0 -> 0.5 over 100k steps
   epsilon_decay_per_step: true
   min_epsilon: 0.1
-  sigma: [0.6, 0.3, 0.05]   # wide on steer, so the critic sees every angle the actor may try
+  # wide on steer, so the critic sees every angle the actor may try; wide on the brake, so it
+  # sees braking for a hairpin (at 0.05 one seed in three never braked and lapped 10 %)
+  sigma: [0.6, 0.3, 0.3]
   random_start: true        # uniform controls until the first update...
   random_brake: 0.1         # ...with the brake pressed one time in ten
 actor_optimizer: {optimizer: adam, learning_rate: 0.0003}
