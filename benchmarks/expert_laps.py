@@ -1,9 +1,15 @@
 """The generated tracks and the expert on them: length, curvature, lap time, corner vs straight.
 
-    python benchmarks/expert_laps.py [--seeds 0-19] [--difficulty normal]
+    python benchmarks/expert_laps.py [--seeds 0-19] [--difficulty normal] [--brake-floor 0.047]
 
 Prints one row per track and writes benchmarks/results/expert_laps_<difficulty>.json; the
 figures in docs/tracks.md come from this script.
+
+`--brake-floor F` also drives every track with the expert's brake never under F and its
+throttle scaled by 1 - brake: an actor whose brake rests at the saturation penalty's floor
+(sigmoid(-3) = 0.047) with `network.brake_releases_throttle`. It prints what that costs in
+mean speed, side by side with the expert as it is, and writes
+expert_laps_<difficulty>_brake-floor.json instead.
 """
 
 from __future__ import annotations
@@ -18,12 +24,15 @@ from pixeldrive.sim import Expert, RaceSim, get_track
 from pixeldrive.sim.seeds import parse_seed_list
 
 
-def drive(track) -> dict:
+def drive(track, brake_floor: float = 0.0) -> dict:
     sim, ex = RaceSim(track), Expert(track)
     speed_at = np.zeros(track.n)
     max_brake, off = 0.0, 0.0
     while sim.laps < 1 and sim.time < 400:
         steer, accel, brake = ex.act(sim)
+        if brake_floor:
+            brake = max(brake, brake_floor)
+            accel *= 1.0 - brake
         sim.step(steer, accel, brake)
         max_brake = max(max_brake, brake)
         off = max(off, abs(sim.track_pos))
@@ -49,8 +58,14 @@ def main() -> None:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", default="0-19")
     ap.add_argument("--difficulty", default="normal", choices=("easy", "normal", "hard"))
+    ap.add_argument("--brake-floor", type=float, default=0.0, metavar="F",
+                    help="also drive with the brake never under F, the throttle scaled by "
+                         "1 - brake, and compare mean speeds (e.g. 0.047)")
     args = ap.parse_args()
-    rows = [drive(get_track(s, args.difficulty)) for s in parse_seed_list(args.seeds)]
+    if not 0.0 <= args.brake_floor < 1.0:
+        raise SystemExit(f"--brake-floor must be in [0, 1), got {args.brake_floor}")
+    tracks = [get_track(s, args.difficulty) for s in parse_seed_list(args.seeds)]
+    rows = [drive(t) for t in tracks]
     keys = list(rows[0])
     print(" | ".join(keys))
     for r in rows:
@@ -66,8 +81,23 @@ def main() -> None:
                        max(r["lap_time_s"] or 0 for r in rows)],
         "corner_over_straight_speed": [round(min(ratio), 3), round(max(ratio), 3)],
     }
+    name = f"expert_laps_{args.difficulty}"
+    if args.brake_floor:
+        floored = [drive(t, args.brake_floor) for t in tracks]
+        cost = [f["mean_speed_kmh"] / r["mean_speed_kmh"] for f, r in zip(floored, rows,
+                                                                          strict=True)]
+        for r, f, c in zip(rows, floored, cost, strict=True):
+            r.update(floor_mean_speed_kmh=f["mean_speed_kmh"], floor_completed=f["completed"],
+                     floor_over_expert=round(c, 4))
+            print(f"{r['track']}: {r['mean_speed_kmh']} km/h, with the floor "
+                  f"{f['mean_speed_kmh']} km/h ({c:.3f})")
+        summary.update(brake_floor=args.brake_floor,
+                       floor_completed=sum(f["completed"] for f in floored),
+                       floor_over_expert=[round(min(cost), 4), round(float(np.mean(cost)), 4),
+                                          round(max(cost), 4)])  # min, mean, max
+        name += "_brake-floor"
     print(json.dumps(summary))
-    out = Path(f"benchmarks/results/expert_laps_{args.difficulty}.json")
+    out = Path(f"benchmarks/results/{name}.json")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"summary": summary, "tracks": rows}, indent=1))
 
