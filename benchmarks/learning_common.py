@@ -18,6 +18,7 @@ METRICS = ("lap_completion_rate", "mean_progress", "mean_speed", "off_track_rate
            "mean_return", "speed_vs_expert")
 # pick_*: the same evaluation on the --pick-tracks, which choose a run's best checkpoint
 PICK = ("pick_lap_completion_rate", "pick_mean_speed", "pick_mean_return")
+PICKED = tuple(k.removeprefix("pick_") for k in PICK)  # the evaluation's names for them
 CURVE = ("steps", "train_wall_s", "updates", *METRICS, "eval_wall_s", *PICK)
 
 
@@ -48,8 +49,7 @@ def curve_row(row: dict[str, Any], pick: dict[str, Any] | None = None) -> dict[s
     tracks if there was one; the Trainer's clock names are translated."""
     row = {"train_wall_s": row.get("train_time"), "eval_wall_s": row.get("eval_seconds"), **row}
     if pick is not None:
-        row.update({f"pick_{k}": pick.get(k) for k in ("lap_completion_rate", "mean_speed",
-                                                        "mean_return")})
+        row.update({f"pick_{k}": pick.get(k) for k in PICKED})
         row["eval_wall_s"] = (row["eval_wall_s"] or 0.0) + (pick.get("eval_seconds") or 0.0)
     return {k: row.get(k) for k in CURVE}
 
@@ -63,8 +63,8 @@ def read_json(path: Path) -> dict[str, Any]:
 
 def pick_score(row: dict[str, Any]) -> list[float] | None:
     """How the Trainer ranks evaluations for `checkpoints/best` (`eval_rank`), here on the pick
-    tracks; None for a point evaluated without them. A point recorded before the pick's speed
-    was (no `pick_mean_speed`) ranks by laps, then return, as its run did."""
+    tracks; None for a point evaluated without them. A point from before the pick's speed was
+    recorded (no `pick_mean_speed`) ranks by laps, then return, as its run did."""
     if row.get("pick_mean_return") is None:
         return None
-    return eval_rank({k.removeprefix("pick_"): row.get(k) for k in PICK})
+    return eval_rank({k: row.get(f"pick_{k}") for k in PICKED})

@@ -12,7 +12,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from learning_common import EVAL_SEED, METRICS, curve_row, parse_sets, read_json, train_config
+from learning_common import (
+    EVAL_SEED,
+    METRICS,
+    PICKED,
+    curve_row,
+    parse_sets,
+    read_json,
+    train_config,
+)
 
 from pixeldrive.checkpoint import atomic_write_text
 from pixeldrive.config import set_dotted
@@ -122,8 +130,7 @@ def run_sb3(name: str, seed: int, args, run_dir: Path, record) -> list[dict]:
                "updates": model._n_updates, "train_wall_s": train_s}
         if pick_seeds:
             pick = drive(pick_seeds)
-            row.update({f"pick_{k}": pick[k] for k in ("lap_completion_rate", "mean_speed",
-                                                        "mean_return")})
+            row.update({f"pick_{k}": pick[k] for k in PICKED})
         row["eval_wall_s"] = time.perf_counter() - start
         with open(log, "a") as f:
             f.write(json.dumps({**row, "per_episode": res["per_episode"]}) + "\n")
