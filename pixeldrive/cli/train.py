@@ -175,13 +175,16 @@ def run_train(args: argparse.Namespace) -> int:
                   f"{result['episodes']} episodes, {result['updates']:,} updates, "
                   f"{result['wall_time'] / 60:.1f} min ({result['eval_time'] / 60:.1f} of them evaluating)")
     if ev:
+        pace = (f", {ev['speed_vs_expert']:.2f}x the expert's speed"
+                if ev.get("speed_vs_expert") is not None else "")
         console.print(f"last eval: progress {ev['mean_progress']:.2f} laps, lap completion "
-                      f"{ev['lap_completion_rate']:.0%}, return {ev['mean_return']:.1f}")
+                      f"{ev['lap_completion_rate']:.0%}{pace}, return {ev['mean_return']:.1f}")
     best = run_dir / "checkpoints" / "best"
     if best.is_file() and trainer.counters.best_eval:
-        laps, ret = trainer.counters.best_eval[0], trainer.counters.best_eval[-1]
-        console.print(f"best eval: {best.read_text().strip()} (lap completion {laps:.0%}, "
-                      f"return {ret:.1f}): --checkpoint {run_dir / 'best'}")
+        rank = trainer.counters.best_eval  # eval_rank: [laps, mean speed, return]
+        speed = f", mean speed {rank[1]:.1f} m/s" if len(rank) == 3 and rank[1] > 0 else ""
+        console.print(f"best eval: {best.read_text().strip()} (lap completion {rank[0]:.0%}"
+                      f"{speed}, return {rank[-1]:.1f}): --checkpoint {run_dir / 'best'}")
     console.print(f"report: {run_dir / 'report.png'}  (resume: pixeldrive train --resume "
                   f"{run_dir})")
     return 0
