@@ -40,6 +40,7 @@ def test_tiny_budget_records_curves_and_resumes(tmp_path: Path, capsys) -> None:
 
     result = json.loads(out.read_text())
     assert result["machine"]["cpus"] and result["machine"]["torch"]
+    assert result["machine"]["cpu_model"] and isinstance(result["machine"]["native_bf16"], bool)
     assert "--steps 300" in result["command"]
     assert set(result["entries"]) == {"dqn", "sb3-dqn"}
     for name, entry in result["entries"].items():
