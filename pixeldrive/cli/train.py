@@ -149,6 +149,20 @@ def _progress_printer():
     return bar, show
 
 
+def _encoder_arithmetic(agent) -> str:
+    """", pixel encoder in bf16" or in fp32, with why fp32 is slow: hours depend on it."""
+    from models.encoders import MnihEncoder, bf16_supported
+
+    precisions = {m.precision for m in agent.policy_module().modules()
+                  if isinstance(m, MnihEncoder)}
+    if not precisions:
+        return ""
+    if precisions == {"fp32"} and agent.device.type == "cpu" and not bf16_supported("cpu"):
+        return (", pixel encoder in fp32: this CPU has no native bf16, so updates take about "
+                "twice as long as on one that has")
+    return f", pixel encoder in {'/'.join(sorted(precisions))}"
+
+
 def run_train(args: argparse.Namespace) -> int:
     from ..config import DEFAULT_PRESET, load_config
     from ..train import Trainer, load_run_config
@@ -167,7 +181,7 @@ def run_train(args: argparse.Namespace) -> int:
     bar, show = _progress_printer()
     trainer = Trainer(cfg, run_dir, resume=bool(args.resume), progress=show)
     console.print(f"run folder: [bold]{run_dir}[/bold]  ({cfg.algorithm}, {cfg.env.source}, "
-                  f"{cfg.total_steps:,} steps)")
+                  f"{cfg.total_steps:,} steps{_encoder_arithmetic(trainer.agent)})")
     with bar:
         result = trainer.train()
     ev = result["last_eval"] or {}

@@ -121,6 +121,7 @@ def test_sim_smoke_run_end_to_end(tmp_path: Path, capsys) -> None:
     last = next(line for line in err.splitlines() if line.startswith("last eval:"))
     assert "x the expert's speed" in last, last  # on the sim the pace is measured
     assert "best eval:" in err and "--checkpoint" in err
+    assert "pixel encoder in " in err  # the arithmetic the hours depend on
     cfg = load_run_config(run)
     assert cfg.env.source == "sim" and cfg.env.size == 128 and cfg.env.track_seeds == "oval"
 
