@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import shutil
 import tempfile
 import time
@@ -24,6 +23,7 @@ from pathlib import Path
 import gymnasium as gym
 import h5py
 import numpy as np
+from host import host
 
 import pixeldrive  # noqa: F401  (registers Race-v0)
 from pixeldrive.data import RAW_FRAME_BYTES, Dataset, record, sim_controller, writer_for_env
@@ -162,9 +162,8 @@ def main() -> None:
     ap.add_argument("--out", default="benchmarks/results/dataset_read.json")
     args = ap.parse_args()
 
-    results: dict = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
-                                 "platform": platform.platform(), "h5py": h5py.__version__,
-                                 "hdf5": h5py.version.hdf5_version},
+    results: dict = {"machine": host() | {"h5py": h5py.__version__,
+                                           "hdf5": h5py.version.hdf5_version},
                      "note": "reads on a warm page cache; frames are sim frames, 128x128 gray"}
     folder = Path(tempfile.mkdtemp(prefix="pixeldrive-bench-"))
     try:

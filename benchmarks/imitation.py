@@ -21,15 +21,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import shlex
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-import torch
+from host import host
 
 from pixeldrive.checkpoint import atomic_write_text
 from pixeldrive.cli import main as cli
@@ -74,8 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     root.mkdir(parents=True, exist_ok=True)
     data = root / "expert"
     result: dict = {"benchmark": "imitation", "command": shlex.join(sys.argv),
-                    "machine": {"cpus": os.cpu_count(), "torch": torch.__version__,
-                                "platform": platform.platform()},
+                    "machine": host(),
                     "settings": vars(args), "rounds": []}
     started = time.perf_counter()
     if not data.exists():

@@ -55,8 +55,9 @@ from pixeldrive.sim.seeds import parse_seed_list
 from pixeldrive.train import Trainer, load_run_config, truncate_jsonl
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from host import host  # noqa: E402
 from learning_common import curve_row, parse_sets, train_config  # noqa: E402
-from learning_report import machine, plot, show, summary, table  # noqa: E402
+from learning_report import plot, show, summary, table  # noqa: E402
 from learning_sb3 import SB3_ENTRIES, run_sb3, sb3_action_noise, sb3_kwargs  # noqa: E402, F401
 
 BN = {"network.batch_norm": True, "critic.batch_norm": True}
@@ -233,7 +234,7 @@ def main(argv: list[str] | None = None) -> int:
                 "pick_tracks", "difficulty", "device", "threads", "set", "sb3_set")
     results: dict[str, Any] = {
         "benchmark": "learning", "command": " ".join(["python", "benchmarks/learning.py", *argv]),
-        "machine": machine(args.device), "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "machine": host(args.device), "started": time.strftime("%Y-%m-%d %H:%M:%S"),
         "settings": {**{k: getattr(args, k) for k in settings}, "seeds": seeds},
         "entries": {n: describe(n, args) for n in names}}
     runs = results["entries"]

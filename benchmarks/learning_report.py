@@ -1,20 +1,15 @@
 """The learning benchmark's output: per-run summaries, the console lines and table, the PNG
-curves (progress against env steps and against training hours) and the machine record."""
+curves (progress against env steps and against training hours)."""
 
 from __future__ import annotations
 
 import os
-import platform
-import subprocess
 import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 from learning_common import pick_score
-
-import pixeldrive
 
 
 def summary(curve: list[dict[str, Any]]) -> dict[str, Any]:
@@ -122,28 +117,3 @@ def table(results: dict[str, Any]) -> None:
                   fmt(mean("picked_lap_completion_rate"), ".0%"))
     # a log file gets the whole table, not one squeezed to 80 columns
     Console(width=None if sys.stdout.isatty() else 140).print(t)
-
-
-def cpu_model() -> str:
-    """The CPU's model name: wall-clock figures differ by host, by 2x where bf16 is not native."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
-def machine(device: str) -> dict[str, Any]:
-    from models.encoders import bf16_supported
-
-    git = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                         cwd=Path(__file__).parent, check=False)
-    cuda = device.startswith("cuda") and torch.cuda.is_available()
-    return {"cpus": os.cpu_count(), "torch": torch.__version__,
-            "torch_threads": torch.get_num_threads(), "python": platform.python_version(),
-            "platform": platform.platform(), "pixeldrive": pixeldrive.__version__,
-            "commit": git.stdout.strip() or None, "cpu_model": cpu_model(),
-            "native_bf16": bf16_supported(device),
-            "gpu": torch.cuda.get_device_name(0) if cuda else None}

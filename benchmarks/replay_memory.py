@@ -24,7 +24,6 @@ import argparse
 import gc
 import json
 import os
-import platform
 import time
 from collections import deque
 from collections.abc import Callable, Iterator
@@ -34,6 +33,7 @@ import gymnasium as gym
 import numpy as np
 import stable_baselines3
 import torch
+from host import host
 from stable_baselines3.common.buffers import ReplayBuffer
 
 from pixeldrive.agents.replay import ReplayMemory
@@ -230,13 +230,9 @@ def main() -> None:
         },
         "results": results,
         "summary": summary,
-        "environment": {
-            "python": platform.python_version(),
+        "environment": host() | {
             "numpy": np.__version__,
-            "torch": torch.__version__,
             "stable_baselines3": stable_baselines3.__version__,
-            "machine": platform.machine(),
-            "cpus": os.cpu_count(),
             # Other processes on the machine make the timings noisy; the sizes are exact.
             "load_average_at_end": list(os.getloadavg()),
         },

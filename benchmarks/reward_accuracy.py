@@ -27,11 +27,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import platform
 import time
 from pathlib import Path
 
 import numpy as np
+from host import host
 
 from pixeldrive.reward import PinholeCamera, RewardEstimator
 from pixeldrive.reward.calibrate import drive, jitter, seed_range
@@ -174,7 +174,7 @@ def main() -> int:
         "seeds": args.seeds, "steps_per_track": args.steps, "difficulty": args.difficulty,
         "stuck_frames": args.stuck_frames, "offroad_frames": args.offroad_frames,
         "targets": TARGETS, "views": results, "wall_s": wall,
-        "machine": {"python": platform.python_version(), "processor": platform.machine()},
+        "machine": host(),
     }
     if "clean" in results:
         report["drop_vs_clean"] = {

@@ -15,13 +15,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from host import host
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -130,12 +129,7 @@ def main() -> None:
     table = np.stack([g.ravel() for g in np.meshgrid(*levels, indexing="ij")], 1).astype(
         np.float32)
 
-    results: dict = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
-                                 "platform": platform.platform(), "torch": torch.__version__,
-                                 "torch_threads": torch.get_num_threads(),
-                                 "display": "Xvfb 1024x768x24",
-                                 # other work on the machine shows up in the p99 figures
-                                 "load_average_1min_at_start": os.getloadavg()[0]}}
+    results: dict = {"machine": host() | {"display": "Xvfb 1024x768x24"}}
     # One game window at a time, as in real use: a second one would only take CPU away.
     with VirtualDisplay(size=(1024, 768)) as vd:
         game = launch_window(["--size", "128x128"], "bench 128", vd.name)

@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import time
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+from host import host
 
 import pixeldrive  # noqa: F401  (registers pixeldrive/Race-v0)
 
@@ -69,8 +68,7 @@ def main() -> None:
     ap.add_argument("--out", default="benchmarks/results/sim_throughput.json")
     args = ap.parse_args()
 
-    results: dict = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
-                                 "platform": platform.platform()}}
+    results: dict = {"machine": host()}
     race = gym.make("pixeldrive/Race-v0")
     race.reset(seed=0)  # the first reset paints the texture: counted in first_reset_ms below
     results["race_v0"] = time_env(race, args.steps)

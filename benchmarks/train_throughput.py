@@ -53,7 +53,6 @@ import argparse
 import cProfile
 import json
 import os
-import platform
 import pstats
 import statistics
 import tempfile
@@ -65,11 +64,11 @@ from typing import Any
 import gymnasium as gym
 import stable_baselines3
 import torch
+from host import host
 from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
-import pixeldrive
 from models import MnihEncoder, build_q_network
 from pixeldrive.agents.base import make_optimizer, resolve_precision
 from pixeldrive.config import OptimizerConfig, TrainConfig, load_config
@@ -385,11 +384,7 @@ def main() -> None:
 
     results: dict[str, Any] = {
         "benchmark": "train_throughput",
-        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
-                    "platform": platform.platform(), "torch": torch.__version__,
-                    "torch_threads": torch.get_num_threads(),
-                    "stable_baselines3": stable_baselines3.__version__,
-                    "pixeldrive": pixeldrive.__version__},
+        "machine": host() | {"stable_baselines3": stable_baselines3.__version__},
         "load_average_before": load(),
         "config": {"env": "pixeldrive/Race-v0, 4x128x128 gray, track seed 0, Discretize1053",
                    "network": "MnihEncoder(4, 128, width 1, 512 features) + Linear(512, 1053)",

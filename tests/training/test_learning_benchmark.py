@@ -167,3 +167,21 @@ def test_the_pick_ranks_equal_laps_by_speed_and_points_without_a_pick_speed_by_r
     assert picked([point(10, 1.0, 1900.0), point(20, 1.0, 1850.0)])["picked_steps"] == 10
     assert picked([point(10, 1.0, 1900.0, 15.0), point(20, 1.0, 1900.0, 15.0)])[
         "picked_steps"] == 10  # the first of equals, as the Trainer keeps it
+
+
+def test_the_host_block_names_the_cpu_and_falls_back_without_cpuinfo(monkeypatch) -> None:
+    load_script()  # puts benchmarks/ on the path
+    import host
+
+    block = host.host("cpu")
+    assert block["cpu_model"] and isinstance(block["native_bf16"], bool)
+    assert block["commit"] is None or len(block["commit"]) == 40
+    assert block["load_average_1min_at_start"] >= 0.0
+
+    def no_cpuinfo(self: Path) -> str:
+        raise PermissionError(self)
+
+    monkeypatch.setattr(Path, "read_text", no_cpuinfo)
+    monkeypatch.setattr(host.platform, "processor", lambda: "")
+    monkeypatch.setattr(host.platform, "machine", lambda: "aarch64")
+    assert host.cpu_model() == "aarch64"
