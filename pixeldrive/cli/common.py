@@ -15,6 +15,18 @@ if TYPE_CHECKING:
 console = Console(stderr=True, soft_wrap=True, highlight=False)
 
 
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Appends an option's default to its help, unless it has none to show (None, a flag's
+    False) or the help already says what the default is: "default: d3qn (default: None)"
+    teaches nothing."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if action.default is None or action.default is False or "default" in text:
+            return text
+        return super()._get_help_string(action) or text
+
+
 def track_arg(value: str) -> int | str:
     """A track seed (int) or a named track."""
     return int(value) if value.lstrip("-").isdigit() else value

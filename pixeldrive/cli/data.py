@@ -10,6 +10,7 @@ import numpy as np
 from rich.markup import escape
 
 from .common import (
+    HelpFormatter,
     console,
     ctrl_c_at_step_boundary,
     human_size,
@@ -23,7 +24,7 @@ DATASET_HELP = ("a dataset folder: manifest.json plus episodes/episode_NNNNNN.h5
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    fmt = argparse.ArgumentDefaultsHelpFormatter
+    fmt = HelpFormatter
     r = sub.add_parser(
         "record", help="record driving sessions into a frame dataset",
         description="Drive episodes and write every one into a dataset as it ends: the "

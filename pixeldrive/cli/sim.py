@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from .common import console, track_arg
+from .common import HelpFormatter, console, track_arg
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -14,7 +14,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Drive the built-in racing sim with a scripted controller and print the "
         "lap time, lap progress and speed of every episode. With --video, the colour view is "
         "written as an mp4 (written to a temporary name, renamed when complete).",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        formatter_class=HelpFormatter)
     p.add_argument("--controller", choices=("expert", "random", "zero"), default="expert",
                    help="expert: pure pursuit with a curvature speed profile (uses ground truth)")
     p.add_argument("--episodes", type=int, default=1, help="episodes to drive")

@@ -7,7 +7,7 @@ import json
 import time
 from pathlib import Path
 
-from .common import console, set_threads, threads_arg, track_arg
+from .common import HelpFormatter, console, set_threads, threads_arg, track_arg
 
 
 def _overrides(args: argparse.Namespace) -> dict:
@@ -37,18 +37,22 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "observations). Each run gets a folder with its resolved config, per-episode metrics, "
         "checkpoints and a report. Ctrl-C or SIGTERM stops cleanly with a final checkpoint; "
         "--resume RUN continues where it stopped.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        formatter_class=HelpFormatter)
     p.add_argument("--source", help="sim, or gym:ENV_ID (e.g. gym:CarRacing-v3); "
                    "default: the config's env.source (sim)")
     p.add_argument("--config", default=None,
                    help="a preset (dqn, ddqn, d3qn, ddpg, td3, ddpg-state, td3-imitation) or a "
                    "YAML file; "
                    "default: d3qn")
-    p.add_argument("--steps", type=int, help="env-step budget (total_steps)")
-    p.add_argument("--seed", type=int, help="seed of the run")
-    p.add_argument("--device", help="torch device, e.g. cpu or cuda")
+    p.add_argument("--steps", type=int, help="env-step budget (default: the config's "
+                   "total_steps, 300,000 in the from-scratch presets)")
+    p.add_argument("--seed", type=int, help="seed of the run: weights, exploration, track "
+                   "order (default: the config's seed, 0)")
+    p.add_argument("--device", help="torch device, e.g. cpu or cuda (default: the config's "
+                   "device, cpu)")
     p.add_argument("--run-dir", help="run folder (default: runs/<time>-<algorithm>)")
-    p.add_argument("--resume", metavar="RUN", help="continue the run in this folder")
+    p.add_argument("--resume", metavar="RUN", help="continue the run in this folder from its "
+                   "latest checkpoint, with its own config (--steps and --device may change)")
     p.add_argument("--set", action="append", metavar="FIELD=VALUE",
                    help="override any config field, e.g. --set replay_memory.memory_size=50000")
     p.set_defaults(func=run_train)
@@ -56,7 +60,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     e = sub.add_parser(
         "eval", help="evaluate a saved agent without exploration",
         description="Evaluate a checkpoint without exploration on held-out tracks.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        formatter_class=HelpFormatter)
     e.add_argument("--checkpoint", required=True,
                    help="checkpoint folder, run folder (its latest), RUN/best (the checkpoint "
                    "of its best evaluation during training), or `pretrained`")
@@ -64,7 +68,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="episodes (default: one per track seed)")
     e.add_argument("--track-seeds", default=None,
                    help="e.g. 1000-1019 (default: the config's eval_track_seeds)")
-    e.add_argument("--device", default="cpu")
+    e.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda")
     e.add_argument("--threads", type=threads_arg, default=None,
                    help="torch CPU threads (default: torch's; 1 beside other runs)")
     e.add_argument("--json", action="store_true", help="print one JSON object")
@@ -75,9 +79,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     pl = sub.add_parser(
         "play", help="watch a saved agent drive the sim, or any game on the screen",
         description="Run a checkpoint greedily in the sim and print per-episode stats; "
-        "--video writes what it saw. With --source screen the agent drives a game window "
+        "--video writes a video of the drive. With --source screen the agent drives a game window "
         "instead (see the screen options below and docs/screen.md).",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        formatter_class=HelpFormatter)
     pl.add_argument("--source", default="sim", choices=("sim", "screen"))
     pl.add_argument("--checkpoint", help="checkpoint folder, run folder, RUN/best, or "
                     "`pretrained` (required for --source sim)")
@@ -85,9 +89,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                     help="episodes to drive (--source screen: 0 runs until Ctrl-C)")
     pl.add_argument("--track-seed", type=track_arg, default=1000,
                     help="a seed, a named track (oval), or either with m before it for its mirror "
-                         "image (m1005: right-hand corners) (default: 1000)")
-    pl.add_argument("--video", metavar="PATH")
-    pl.add_argument("--device", default="cpu")
+                         "image (m1005: right-hand corners)")
+    pl.add_argument("--video", metavar="PATH", help="write the drive, in the sim's color "
+                    "view, to this MP4 (--source sim)")
+    pl.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda")
     from ..play_screen import add_screen_arguments
 
     add_screen_arguments(pl)
@@ -99,7 +104,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "into a checkpoint of its own under OUT, without critic, target networks or optimizer "
         "state: a third of the size, enough for `eval` and `play`, not for `--resume`. "
         "With --eval, the JSON of `pixeldrive eval --out` is copied beside it as eval.json.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        formatter_class=HelpFormatter)
     x.add_argument("checkpoint", help="checkpoint folder or run folder")
     x.add_argument("--out", required=True, help="folder to write into (e.g. models/pretrained)")
     x.add_argument("--eval", metavar="FILE", help="an eval JSON to ship beside it")

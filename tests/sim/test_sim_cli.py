@@ -15,6 +15,20 @@ def test_help_lists_the_commands(capsys):
         assert command in out
 
 
+@pytest.mark.parametrize("command", ["train", "eval", "play", "sim", "record", "export"])
+def test_help_gives_each_default_once_and_never_none(command, capsys):
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    out = " ".join(capsys.readouterr().out.split())  # undo the wrapping
+    assert "(default: None)" not in out and "(default: False)" not in out
+    for line in out.split(" --"):  # one option's help at a time
+        assert line.count("default") <= 2, line  # "default when ..., default otherwise"
+    if command == "train":
+        assert "default: d3qn" in out and "(default: the config's total_steps" in out
+    if command == "play":
+        assert out.count("(default: 1000)") == 1
+
+
 def test_sim_expert_writes_a_video_and_reports_the_lap(tmp_path, capsys):
     video = tmp_path / "out.mp4"
     assert main(["sim", "--controller", "expert", "--episodes", "1", "--track-seed", "oval",
