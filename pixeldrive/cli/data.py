@@ -52,8 +52,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--track-seed", type=_tracks, default=0, metavar="SEED[,SEED...]",
                    help="track seed or named track (circle, oval, classic); several (0-49, "
                    "1,5,9) are drawn from at every reset")
-    r.add_argument("--difficulty", choices=("easy", "normal", "hard"), default="normal")
-    r.add_argument("--camera", choices=("chase", "driver", "topdown"), default="chase")
+    r.add_argument("--difficulty", choices=("easy", "normal", "hard"), default="normal",
+                   help="generated tracks: easy (no hairpins), normal (two or more) or "
+                   "hard (four or more)")
+    r.add_argument("--camera", choices=("chase", "driver", "topdown"), default="chase",
+                   help="chase (behind the car), driver (cockpit) or topdown")
     r.add_argument("--laps", type=int, default=1, help="laps per episode")
     r.add_argument("--max-steps", type=int, default=3000, help="env steps before truncation")
     r.add_argument("--seed", type=int, default=0, help="reset seed of the first episode; "

@@ -53,7 +53,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="chase (behind the car), driver (cockpit) or topdown (default: chase)")
     p.add_argument("--track-seed", type=track_arg, default=0,
                    help="track seed (int) or a named track: circle, oval, classic (default: 0)")
-    p.add_argument("--difficulty", choices=("easy", "normal", "hard"), default="normal")
+    p.add_argument("--difficulty", choices=("easy", "normal", "hard"), default="normal",
+                   help="generated tracks: easy (no hairpins), normal (two or more) or hard "
+                   "(four or more) (default: normal)")
     p.add_argument("--fps", type=float, default=30.0,
                    help="frames drawn per second (default: 30); the physics rate is separate")
     p.add_argument("--physics-hz", type=float, default=50.0,

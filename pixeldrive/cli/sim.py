@@ -21,8 +21,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--video", metavar="PATH", help="write an mp4 of the episodes")
     p.add_argument("--track-seed", type=track_arg, default=0,
                    help="track seed (int) or a named track: circle, oval, classic")
-    p.add_argument("--difficulty", choices=("easy", "normal", "hard"), default="normal")
-    p.add_argument("--camera", choices=("chase", "driver", "topdown"), default="chase")
+    p.add_argument("--difficulty", choices=("easy", "normal", "hard"), default="normal",
+                   help="generated tracks: easy (no hairpins), normal (two or more) or "
+                   "hard (four or more)")
+    p.add_argument("--camera", choices=("chase", "driver", "topdown"), default="chase",
+                   help="chase (behind the car), driver (cockpit) or topdown")
     p.add_argument("--laps", type=int, default=1, help="laps per episode")
     p.add_argument("--max-steps", type=int, default=3000, help="env steps before truncation")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode's reset")
