@@ -185,6 +185,7 @@ def main() -> None:
     args = parser.parse_args()
     args.fill = min(args.fill, args.capacity)
     torch.set_num_threads(1)
+    machine = host()  # before the run: its load figure is the machine's, not ours
 
     print(
         f"capacity {args.capacity}, obs {OBS_SHAPE} uint8, action Box(3) float32, fill {args.fill}"
@@ -230,7 +231,7 @@ def main() -> None:
         },
         "results": results,
         "summary": summary,
-        "environment": host() | {
+        "environment": machine | {
             "numpy": np.__version__,
             "stable_baselines3": stable_baselines3.__version__,
             # Other processes on the machine make the timings noisy; the sizes are exact.

@@ -125,6 +125,7 @@ def main() -> int:
     p.add_argument("--out", default=str(Path(__file__).parent / "results" /
                                         "reward_accuracy.json"))
     args = p.parse_args()
+    machine = host()  # before the run: its load figure is the machine's, not ours
     views = args.views.split(",")
     rng = np.random.default_rng(args.seed)
     jrng = np.random.default_rng(args.seed + 1)
@@ -174,7 +175,7 @@ def main() -> int:
         "seeds": args.seeds, "steps_per_track": args.steps, "difficulty": args.difficulty,
         "stuck_frames": args.stuck_frames, "offroad_frames": args.offroad_frames,
         "targets": TARGETS, "views": results, "wall_s": wall,
-        "machine": host(),
+        "machine": machine,
     }
     if "clean" in results:
         report["drop_vs_clean"] = {
