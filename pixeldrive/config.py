@@ -361,7 +361,16 @@ def load_config(name_or_path: str | Path, overrides: dict[str, Any] | None = Non
     for key, value in (overrides or {}).items():
         if isinstance(data, dict):
             set_dotted(data, key, value)
-    return validate_config(data, str(path))
+    try:
+        return validate_config(data, str(path))
+    except ConfigError as exc:
+        # a bad value given on the command line is not the file's fault: name the override
+        for key, value in (overrides or {}).items():
+            if exc.field == key or exc.field.startswith(key + ".") or key.startswith(
+                    exc.field + "."):
+                raise ConfigError(f"{path} with the override {key}={value!r}", exc.field,
+                                  exc.reason) from None
+        raise
 
 
 def dump_config(cfg: TrainConfig) -> str:

@@ -169,17 +169,23 @@ def _encoder_arithmetic(agent) -> str:
 
 
 def run_train(args: argparse.Namespace) -> int:
-    from ..config import DEFAULT_PRESET, load_config
+    from ..config import DEFAULT_PRESET, load_config, validate_config
     from ..train import Trainer, load_run_config
 
     if args.resume:
         run_dir = Path(args.resume)
         cfg = load_run_config(run_dir)
-        if args.config or args.set:
-            raise ValueError("--resume continues a run with its own config; drop --config/--set")
+        given = [flag for flag, value in (("--config", args.config), ("--set", args.set),
+                                          ("--seed", args.seed), ("--source", args.source),
+                                          ("--run-dir", args.run_dir)) if value is not None]
+        if given:  # each would be ignored: say so rather than resume something else
+            raise ValueError(f"--resume continues a run with its own config; drop "
+                             f"{', '.join(given)} (only --steps and --device may change)")
         over = {k: v for k, v in _overrides(args).items() if k in ("total_steps", "device")}
         if over:
-            cfg = cfg.model_copy(update=over)
+            cfg = validate_config(cfg.model_dump(mode="json") | over,
+                                  f"{run_dir / 'config.yaml'} with "
+                                  + ", ".join(f"{k}={v!r}" for k, v in over.items()))
     else:
         cfg = load_config(args.config or DEFAULT_PRESET, _overrides(args))
         run_dir = Path(args.run_dir or f"runs/{time.strftime('%Y%m%d-%H%M%S')}-{cfg.algorithm}")

@@ -107,7 +107,9 @@ def test_errors_name_the_field_and_the_file(preset: str, overrides: dict, field:
     with pytest.raises(ConfigError) as info:
         load_config(preset, overrides)
     err = info.value
-    assert err.source == str(preset_path(preset))
+    # the file, and the override that broke it: the value came from the command line
+    assert err.source.startswith(f"{preset_path(preset)} with the override "), err.source
+    assert any(f"{key}={value!r}" in err.source for key, value in overrides.items()), err.source
     # a union's branch may follow the field's name (`env.track_seeds.int`)
     assert err.field == field or err.field.startswith(field + "."), str(err)
     assert str(preset_path(preset)) in str(err) and f"`{err.field}`" in str(err)
