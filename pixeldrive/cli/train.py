@@ -221,6 +221,9 @@ def run_eval(args: argparse.Namespace) -> int:
     from ..policy import greedy, load_agent
     from ..sim.seeds import parse_seed_list
 
+    if args.episodes is not None and args.episodes < 1:
+        raise ValueError(f"--episodes must be at least 1, got {args.episodes} (leave it out "
+                         "for one episode per track seed)")
     set_threads(args.threads)
     cfg, agent, ckpt = load_agent(args.checkpoint, args.device)
     seeds = parse_seed_list(args.track_seeds or cfg.env.eval_track_seeds)
@@ -273,6 +276,9 @@ def run_play(args: argparse.Namespace) -> int:
         return run_play_screen(args)
     if args.checkpoint is None:
         raise ValueError("--checkpoint is required with --source sim")
+    if args.episodes < 1:
+        raise ValueError(f"--episodes must be at least 1 with --source sim, got {args.episodes} "
+                         "(0, until Ctrl-C, is for --source screen)")
     from ..drive import VideoWriter, run_episodes
     from ..envs.factory import make_env
     from ..policy import load_agent

@@ -107,6 +107,12 @@ def test_train_eval_report_on_a_gym_source(tmp_path: Path, config_file: Path, ca
     assert report["episodes"] == 8 and report["steps"] == 160
     assert (run / "report.png").stat().st_size > 1000
     assert main(["report", str(tmp_path / "not-a-run")]) == 2
+    capsys.readouterr()
+    # zero episodes is a mistake in the sim, not a request for the default or for nothing
+    assert main(["eval", "--checkpoint", str(run), "--episodes", "0"]) == 2
+    assert "--episodes must be at least 1" in capsys.readouterr().err
+    assert main(["play", "--checkpoint", str(run), "--episodes", "0"]) == 2
+    assert "(0, until Ctrl-C, is for --source screen)" in capsys.readouterr().err
 
 
 @pytest.mark.timeout(300)
