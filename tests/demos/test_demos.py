@@ -31,6 +31,9 @@ def expert_dataset(tmp_path_factory):
 def test_pretraining_raises_action_agreement_on_held_out_episodes(expert_dataset, preset):
     cfg = load_config(preset, SMALL)
     env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps)
+    # seeded as the Trainer seeds it: the weights must not depend on which tests ran before
+    # (a rare untrained network already agrees with the expert on 80 % of the controls)
+    torch.manual_seed(cfg.seed)
     agent = build_agent(cfg, env, "cpu")
     table = getattr(env, "table", None) if cfg.discrete else None
     demos = load_demonstrations(str(expert_dataset), env.observation_space.shape, table)
