@@ -358,17 +358,22 @@ def load_config(name_or_path: str | Path, overrides: dict[str, Any] | None = Non
         raise ConfigError(str(path), "(file)", f"cannot read it: {exc}") from None
     if data is None:
         data = {}
+    return apply_overrides(data, str(path), overrides)
+
+
+def apply_overrides(data: Any, source: str, overrides: dict[str, Any] | None) -> TrainConfig:
+    """Set dotted overrides on a config mapping and validate it; an error caused by an
+    override names it, since a bad value given on the command line is not the file's fault."""
     for key, value in (overrides or {}).items():
         if isinstance(data, dict):
             set_dotted(data, key, value)
     try:
-        return validate_config(data, str(path))
+        return validate_config(data, source)
     except ConfigError as exc:
-        # a bad value given on the command line is not the file's fault: name the override
         for key, value in (overrides or {}).items():
             if exc.field == key or exc.field.startswith(key + ".") or key.startswith(
                     exc.field + "."):
-                raise ConfigError(f"{path} with the override {key}={value!r}", exc.field,
+                raise ConfigError(f"{source} with the override {key}={value!r}", exc.field,
                                   exc.reason) from None
         raise
 

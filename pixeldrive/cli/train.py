@@ -169,7 +169,7 @@ def _encoder_arithmetic(agent) -> str:
 
 
 def run_train(args: argparse.Namespace) -> int:
-    from ..config import DEFAULT_PRESET, load_config, validate_config
+    from ..config import DEFAULT_PRESET, apply_overrides, load_config
     from ..train import Trainer, load_run_config
 
     if args.resume:
@@ -183,9 +183,7 @@ def run_train(args: argparse.Namespace) -> int:
                              f"{', '.join(given)} (only --steps and --device may change)")
         over = {k: v for k, v in _overrides(args).items() if k in ("total_steps", "device")}
         if over:
-            cfg = validate_config(cfg.model_dump(mode="json") | over,
-                                  f"{run_dir / 'config.yaml'} with "
-                                  + ", ".join(f"{k}={v!r}" for k, v in over.items()))
+            cfg = apply_overrides(cfg.model_dump(mode="json"), str(run_dir / "config.yaml"), over)
     else:
         cfg = load_config(args.config or DEFAULT_PRESET, _overrides(args))
         run_dir = Path(args.run_dir or f"runs/{time.strftime('%Y%m%d-%H%M%S')}-{cfg.algorithm}")

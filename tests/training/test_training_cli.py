@@ -62,7 +62,7 @@ def test_train_eval_report_on_a_gym_source(tmp_path: Path, config_file: Path, ca
     assert main(["train", "--resume", str(run), "--seed", "4", "--source", "sim"]) == 2
     assert "drop --seed, --source (only --steps and --device may change)" in capsys.readouterr().err
     assert main(["train", "--resume", str(run), "--steps", "-5"]) == 2
-    assert "with total_steps=-5: field `total_steps`" in capsys.readouterr().err
+    assert "config.yaml with the override total_steps=-5: field `total_steps`" in capsys.readouterr().err
     assert main(["train", "--resume", str(run), "--steps", "160"]) == 0
     episodes = [json.loads(line) for line in (run / "episodes.jsonl").read_text().splitlines()]
     assert [e["episode"] for e in episodes] == list(range(8))
