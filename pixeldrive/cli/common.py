@@ -15,6 +15,10 @@ if TYPE_CHECKING:
 console = Console(stderr=True, soft_wrap=True, highlight=False)
 
 
+DIFFICULTY_HELP = "generated tracks: easy (no hairpins), normal (two or more) or hard (four or more)"
+CAMERA_HELP = "chase (behind the car), driver (cockpit) or topdown"
+
+
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """Appends an option's default to its help, unless it has none to show (None, a flag's
     False) or the help already says what the default is: "default: d3qn (default: None)"

@@ -10,6 +10,8 @@ import numpy as np
 from rich.markup import escape
 
 from .common import (
+    CAMERA_HELP,
+    DIFFICULTY_HELP,
     HelpFormatter,
     console,
     ctrl_c_at_step_boundary,
@@ -53,10 +55,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="track seed or named track (circle, oval, classic); several (0-49, "
                    "1,5,9) are drawn from at every reset")
     r.add_argument("--difficulty", choices=("easy", "normal", "hard"), default="normal",
-                   help="generated tracks: easy (no hairpins), normal (two or more) or "
-                   "hard (four or more)")
+                   help=DIFFICULTY_HELP)
     r.add_argument("--camera", choices=("chase", "driver", "topdown"), default="chase",
-                   help="chase (behind the car), driver (cockpit) or topdown")
+                   help=CAMERA_HELP)
     r.add_argument("--laps", type=int, default=1, help="laps per episode")
     r.add_argument("--max-steps", type=int, default=3000, help="env steps before truncation")
     r.add_argument("--seed", type=int, default=0, help="reset seed of the first episode; "

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from .common import HelpFormatter, console, track_arg
+from .common import CAMERA_HELP, DIFFICULTY_HELP, HelpFormatter, console, track_arg
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -22,10 +22,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--track-seed", type=track_arg, default=0,
                    help="track seed (int) or a named track: circle, oval, classic")
     p.add_argument("--difficulty", choices=("easy", "normal", "hard"), default="normal",
-                   help="generated tracks: easy (no hairpins), normal (two or more) or "
-                   "hard (four or more)")
+                   help=DIFFICULTY_HELP)
     p.add_argument("--camera", choices=("chase", "driver", "topdown"), default="chase",
-                   help="chase (behind the car), driver (cockpit) or topdown")
+                   help=CAMERA_HELP)
     p.add_argument("--laps", type=int, default=1, help="laps per episode")
     p.add_argument("--max-steps", type=int, default=3000, help="env steps before truncation")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode's reset")
