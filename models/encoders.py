@@ -40,11 +40,27 @@ def bf16_supported(device: str | torch.device = "cpu") -> bool:
     if device.type == "cuda":
         return bool(torch.cuda.is_available() and torch.cuda.is_bf16_supported())
     if device.type == "cpu":
-        try:
-            return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
-        except (AttributeError, RuntimeError):
-            return False
+        return _cpu_has_native_bf16()
     return False
+
+
+def _cpu_has_native_bf16() -> bool:
+    # oneDNN reports bf16 support on any AVX-512 core, but without the bf16 instructions
+    # (avx512_bf16, AMX) it converts in software: on such a Xeon an update of the Q network
+    # at batch 32 takes 1.5x as long in bf16 as in fp32, an acting forward pass 2.1x
+    # (benchmarks/precision.py)
+    capabilities = getattr(torch.cpu, "get_capabilities", None)
+    if capabilities is not None:
+        caps = capabilities()
+        arch = str(caps.get("architecture", "")).lower()
+        if "x86" in arch or arch in ("amd64", "i386", "i686"):
+            return bool(caps.get("avx512_bf16") or caps.get("amx_bf16"))
+        if "arm" in arch or "aarch64" in arch:
+            return bool(caps.get("bf16") or caps.get("sve_bf16"))
+    try:
+        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):
+        return False
 
 
 def relu_init(module: nn.Module) -> None:

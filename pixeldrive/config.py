@@ -93,7 +93,8 @@ class NetworkConfig(_Strict):
     brake_releases_throttle: bool = False
     state_hidden: tuple[int, int] = (300, 600)
     # the pixel encoder's arithmetic: bf16 autocast is 2-3x faster where the CPU has native
-    # bf16 (weights stay float32; heads run in float32); auto picks it when available
+    # bf16 (weights stay float32; heads run in float32); auto picks it there, and fp32 where
+    # bf16 would be emulated (AVX-512 without avx512_bf16/AMX: 1.5x slower)
     precision: Literal["auto", "fp32", "bf16"] = "auto"
 
 

@@ -29,3 +29,26 @@ def test_bf16_support_is_a_boolean_and_auto_resolves_to_a_known_precision():
     assert isinstance(bf16_supported("cpu"), bool)
     assert resolve_precision("auto", "cpu") == ("bf16" if bf16_supported("cpu") else "fp32")
     assert resolve_precision("fp32", "cpu") == "fp32"
+
+
+@pytest.mark.parametrize(
+    ("caps", "native"),
+    [
+        ({"architecture": "x86_64", "avx512_f": True, "avx512_bf16": False, "amx_bf16": False},
+         False),
+        ({"architecture": "x86_64", "avx512_f": True, "avx512_bf16": True}, True),
+        ({"architecture": "x86_64", "avx2": True, "amx_bf16": True}, True),
+        ({"architecture": "x86_64", "avx2": True}, False),
+        ({"architecture": "aarch64", "neon": True, "bf16": True}, True),
+        ({"architecture": "aarch64", "neon": True, "bf16": False}, False),
+    ],
+)
+def test_bf16_counts_as_native_only_with_the_bf16_instructions(monkeypatch, caps, native):
+    # oneDNN says yes on any AVX-512 core, where bf16 runs emulated and slower than fp32
+    from pixeldrive.agents.base import resolve_precision
+
+    monkeypatch.setattr(torch.cpu, "get_capabilities", lambda: caps, raising=False)
+    monkeypatch.setattr(torch.ops.mkldnn, "_is_mkldnn_bf16_supported", lambda: True,
+                        raising=False)
+    assert bf16_supported("cpu") is native
+    assert resolve_precision("auto", "cpu") == ("bf16" if native else "fp32")
