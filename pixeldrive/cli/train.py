@@ -118,14 +118,33 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     r.set_defaults(func=run_report)
 
 
-def _progress_printer():
+def _progress_printer(live: bool | None = None, every_s: float = 60.0,
+                      clock=time.monotonic):
+    """The training progress: a live bar on a terminal; elsewhere (a log file, a pipe) a plain
+    line every `every_s` seconds and one per evaluation, since a bar there prints nothing
+    until the run ends."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+    live = console.is_terminal if live is None else live
     bar = Progress(TextColumn("[bold]train[/bold]"), BarColumn(), TextColumn("{task.completed:>9,}"
                    " / {task.total:,} steps"), TimeRemainingColumn(),
-                   TextColumn("{task.fields[status]}"), console=console, transient=False)
+                   TextColumn("{task.fields[status]}"), console=console, transient=False,
+                   disable=not live)
     task = bar.add_task("train", total=1, status="")
-    state: dict = {"ep": None}
+    state: dict = {"ep": None, "printed": None, "printed_steps": 0, "eval_steps": None,
+                   "updating": False}
+
+    def log_line(row: dict, parts: list[str], now: float) -> None:
+        steps, total = row["steps"], row["total_steps"]
+        head = f"train {steps:,} / {total:,} steps ({steps / max(total, 1):.1%})"
+        # the pace since the last line, once updates run: the warm-up before the first
+        # update steps several times faster and would promise far too early an end
+        was_updating, state["updating"] = state["updating"], bool(row.get("updates"))
+        if was_updating and state["printed"] is not None and now > state["printed"]:
+            rate = (steps - state["printed_steps"]) / (now - state["printed"])
+            if rate > 0:
+                head += f", {_duration(max(total - steps, 0) / rate)} left"
+        console.print(" | ".join([head, *parts]))
 
     def show(row: dict) -> None:
         if row["kind"] == "pretrain":
@@ -148,10 +167,27 @@ def _progress_printer():
         if ev:
             parts.append(f"eval progress {ev['mean_progress']:.2f} laps "
                          f"{ev['lap_completion_rate']:.0%}")
-        bar.update(task, completed=row["steps"], total=row["total_steps"],
-                   status=" | ".join(parts))
+        if live:
+            bar.update(task, completed=row["steps"], total=row["total_steps"],
+                       status=" | ".join(parts))
+            return
+        now = clock()
+        new_eval = bool(ev) and ev.get("steps") != state["eval_steps"]
+        if new_eval or state["printed"] is None or now - state["printed"] >= every_s:
+            state["eval_steps"] = ev.get("steps") if ev else None
+            log_line(row, parts, now)
+            state["printed"], state["printed_steps"] = now, row["steps"]
 
     return bar, show
+
+
+def _duration(seconds: float) -> str:
+    """12 s, 7 min, 2.4 h."""
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
 
 
 def _encoder_arithmetic(agent) -> str:

@@ -204,3 +204,51 @@ def test_sim_smoke_run_end_to_end(tmp_path: Path, capsys) -> None:
         0.6 * (full_ckpt / "weights.safetensors").stat().st_size
     obs = np.stack([ep.observation(t) for t in range(ep.steps)])
     assert np.array_equal(small.greedy_actions(obs), agent.greedy_actions(obs))
+
+
+def test_progress_off_a_terminal_is_a_line_a_minute_and_one_per_evaluation(capsys) -> None:
+    from pixeldrive.cli.train import _progress_printer
+
+    now = [0.0]
+    bar, show = _progress_printer(live=False, every_s=60.0, clock=lambda: now[0])
+
+    def tick(steps: int, ev: dict | None = None, updates: int = 10) -> None:
+        show({"kind": "tick", "steps": steps, "total_steps": 10_000, "steps_per_s": 10.0,
+              "exploration": 0.5, "last_eval": ev, "updates": updates})
+
+    with bar:
+        tick(250)  # the first tick is logged at once, without a time left: no pace yet
+        now[0] = 30.0
+        tick(500)  # within the minute: nothing
+        show({"kind": "episode", "episode": 3, "return": 12.5, "mean100": 4.0,
+              "exploration": 0.4, "last_eval": None, "steps": 520, "total_steps": 10_000})
+        now[0] = 61.0
+        tick(750)
+        now[0] = 70.0
+        ev = {"steps": 750, "mean_progress": 0.31, "lap_completion_rate": 0.1}
+        tick(1000, ev)  # a new evaluation: logged at once
+        now[0] = 80.0
+        tick(1250, ev)  # the same evaluation again: not
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert len(lines) == 3, lines
+    assert lines[0].startswith("train 250 / 10,000 steps (2.5%) | 10 steps/s"), lines[0]
+    assert lines[1].startswith("train 750 / 10,000 steps") and "ep 3 ret 12.5" in lines[1]
+    assert "(7.5%), 19 min left" in lines[1]  # 500 steps in 61 s since the last line
+    assert ", 5 min left" in lines[2]  # 250 steps in 9 s
+    assert "eval progress 0.31 laps 10%" in lines[2] and lines[2].startswith("train 1,000 ")
+
+
+def test_progress_off_a_terminal_gives_no_time_left_from_the_warm_up(capsys) -> None:
+    from pixeldrive.cli.train import _progress_printer
+
+    now = [0.0]
+    bar, show = _progress_printer(live=False, every_s=60.0, clock=lambda: now[0])
+    with bar:
+        for t, steps, updates in ((0.0, 100, 0), (60.0, 6000, 0), (120.0, 6500, 125),
+                                  (180.0, 7000, 250)):
+            now[0] = t
+            show({"kind": "tick", "steps": steps, "total_steps": 100_000, "steps_per_s": 50.0,
+                  "exploration": 0.9, "last_eval": None, "updates": updates})
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert len(lines) == 4 and not any("left" in line for line in lines[:3]), lines
+    assert "(7.0%), 3.1 h left" in lines[3]  # 500 steps a minute, not the warm-up's 5,900
