@@ -32,8 +32,10 @@ def expert_mean_speed(track_seed: int | str, difficulty: str, action_repeat: int
 
 def evaluate(env: gym.Env, act: Callable[[np.ndarray], Any], episodes: int,
              track_seeds: list[int] | None = None, seed: int = 0,
-             difficulty: str = "normal", action_repeat: int = 5) -> dict[str, Any]:
+             difficulty: str = "normal", action_repeat: int = 5,
+             on_episode: Callable[[int, dict[str, Any]], None] | None = None) -> dict[str, Any]:
     """Run `episodes` greedy episodes; episode i drives track_seeds[i % len] when given.
+    `on_episode(i, row)` is called after each, with its row of `per_episode`.
 
     A lap counts as completed only if the car never left the road on the way.
     """
@@ -58,6 +60,8 @@ def evaluate(env: gym.Env, act: Callable[[np.ndarray], Any], episodes: int,
             ref = expert_mean_speed(row["track_seed"], difficulty, action_repeat)
             row["speed_vs_expert"] = row["mean_speed"] / ref if ref > 0 else 0.0
         rows.append(row)
+        if on_episode is not None:
+            on_episode(i, row)
 
     result = {**summarize(rows), "per_episode": rows}
     # tracks both ways round: the figures of each direction too, as one mean hides a policy

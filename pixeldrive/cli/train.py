@@ -263,8 +263,31 @@ def run_eval(args: argparse.Namespace) -> int:
     seeds = parse_seed_list(args.track_seeds or cfg.env.eval_track_seeds)
     episodes = args.episodes or len(seeds)
     env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True, track_seeds=seeds)
-    result = evaluate(env, greedy(agent), episodes, seeds if cfg.env.source == "sim" else None,
-                      difficulty=cfg.env.difficulty, action_repeat=cfg.env.action_repeat)
+    done: list[dict] = []
+
+    def show(i: int, row: dict) -> None:
+        done.append(row)
+        lap = "lapped" if row["lap_completed"] else "off the road" if row["off_track"] else "no lap"
+        pace = (f"  {row['speed_vs_expert']:.2f}x the expert's speed"
+                if row.get("speed_vs_expert") is not None else "")
+        track = f"track {row['track_seed']}  " if row["track_seed"] is not None else ""
+        console.print(f"episode {i + 1}/{episodes}: {track}{lap}  progress "
+                      f"{row['progress']:.2f}{pace}  return {row['return']:.1f}")
+
+    try:
+        result = evaluate(env, greedy(agent), episodes,
+                          seeds if cfg.env.source == "sim" else None,
+                          difficulty=cfg.env.difficulty, action_repeat=cfg.env.action_repeat,
+                          on_episode=show)
+    except KeyboardInterrupt:
+        if done:
+            from ..evaluate import summarize
+
+            part = summarize(done)
+            console.print(f"stopped after {len(done)} of {episodes} episodes (nothing written): "
+                          f"laps {part['lap_completion_rate']:.0%}, progress "
+                          f"{part['mean_progress']:.3f}")
+        raise
     result["checkpoint"] = str(ckpt)
     if args.out:
         from ..checkpoint import atomic_write_text

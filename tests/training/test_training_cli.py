@@ -45,7 +45,8 @@ def config_file(tmp_path: Path) -> Path:
 
 
 @pytest.mark.timeout(240)
-def test_train_eval_report_on_a_gym_source(tmp_path: Path, config_file: Path, capsys) -> None:
+def test_train_eval_report_on_a_gym_source(tmp_path: Path, config_file: Path, capsys,
+                                           monkeypatch) -> None:
     run = tmp_path / "run"
     assert main(["train", "--config", str(config_file), "--run-dir", str(run), "--steps", "120",
                  "--set", "replay_memory.memory_size=500", "--seed", "3"]) == 0
@@ -70,8 +71,13 @@ def test_train_eval_report_on_a_gym_source(tmp_path: Path, config_file: Path, ca
     capsys.readouterr()
 
     assert main(["eval", "--checkpoint", str(run), "--json", "--episodes", "3"]) == 0
-    result = one_json_object(capsys.readouterr().out, strict=False)
+    out, err = capsys.readouterr()
+    result = one_json_object(out, strict=False)
     assert result["episodes"] == 3 and len(result["per_episode"]) == 3
+    # progress goes to stderr, a line per episode, and leaves stdout to the JSON
+    shown = [line for line in err.splitlines() if line.startswith("episode ")]
+    assert [line.split(":")[0] for line in shown] == [f"episode {k}/3" for k in (1, 2, 3)]
+    assert f"return {result['per_episode'][2]['return']:.1f}" in shown[2]
     assert result["checkpoint"].endswith("step-000000160")
     # the run's best evaluation, on two threads (the tests run on one)
     threads = torch.get_num_threads()
@@ -99,6 +105,28 @@ def test_train_eval_report_on_a_gym_source(tmp_path: Path, config_file: Path, ca
         returns.append(total)
     assert result["mean_return"] == pytest.approx(np.mean(returns))
     assert [e["return"] for e in result["per_episode"]] == pytest.approx(returns)
+
+    # Ctrl-C in the third episode: the two finished are summarized, nothing is written
+    import pixeldrive.evaluate as evaluate_module
+
+    real_evaluate = evaluate_module.evaluate
+
+    def ctrl_c_in_the_third(*a, on_episode, **kw):
+        def count(i: int, row: dict) -> None:
+            on_episode(i, row)
+            if i == 1:
+                raise KeyboardInterrupt
+        return real_evaluate(*a, on_episode=count, **kw)
+
+    partial = tmp_path / "partial.json"
+    with monkeypatch.context() as patch:
+        patch.setattr(evaluate_module, "evaluate", ctrl_c_in_the_third)
+        assert main(["eval", "--checkpoint", str(run), "--episodes", "3",
+                     "--out", str(partial)]) == 130
+    err = capsys.readouterr().err
+    assert "episode 2/3:" in err and "episode 3/3" not in err
+    assert "stopped after 2 of 3 episodes (nothing written): laps 0%" in err
+    assert not partial.exists()
 
     for name in ("report.json", "report.png"):
         (run / name).unlink()
@@ -148,8 +176,10 @@ def test_sim_smoke_run_end_to_end(tmp_path: Path, capsys) -> None:
     capsys.readouterr()
 
     assert main(["eval", "--checkpoint", str(run), "--json", "--episodes", "1"]) == 0
-    result = one_json_object(capsys.readouterr().out, strict=True)
+    out, err = capsys.readouterr()
+    result = one_json_object(out, strict=True)
     assert result["episodes"] == 1
+    assert "episode 1/1: track oval  " in err and "x the expert's speed" in err
     assert 0.0 <= result["lap_completion_rate"] <= 1.0
     assert 0.0 <= result["off_track_rate"] <= 1.0
     assert result["mean_speed"] >= 0.0 and result["mean_progress"] >= 0.0
