@@ -248,12 +248,18 @@ class Trainer:
         started, train_time = time.perf_counter(), self.elapsed() - c.eval_time
         env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True)
         self.agent.train_mode(False)
+
+        def show(i: int, row: dict[str, Any]) -> None:  # evaluations take minutes: say so
+            if self.progress:
+                self.progress({"kind": "evaluating", "done": i + 1,
+                               "total": cfg.evaluation_samples, "steps": c.steps,
+                               "total_steps": cfg.total_steps})
         try:
             result = evaluate(env, lambda o: self.agent.act(o, explore=False),
                               cfg.evaluation_samples,
                               self.eval_seeds if cfg.env.source == "sim" else None,
                               seed=10_000, difficulty=cfg.env.difficulty,
-                              action_repeat=cfg.env.action_repeat)
+                              action_repeat=cfg.env.action_repeat, on_episode=show)
         finally:
             self.agent.train_mode(True)
             env.close()

@@ -154,6 +154,11 @@ def _progress_printer(live: bool | None = None, every_s: float = 60.0,
                 console.print(f"pretraining on demonstrations: {done:,} / {total:,} updates, "
                               f"loss {row['loss']:.4f}, {row['seconds']:.0f} s")
             return
+        if row["kind"] == "evaluating":  # on the bar only: a log gets the result's line
+            if live:
+                bar.update(task, completed=row["steps"], total=row["total_steps"],
+                           status=f"evaluating: episode {row['done']} of {row['total']}")
+            return
         if row["kind"] == "episode":
             state["ep"] = row
         ep = state["ep"]

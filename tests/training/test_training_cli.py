@@ -282,3 +282,15 @@ def test_progress_off_a_terminal_gives_no_time_left_from_the_warm_up(capsys) -> 
     lines = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert len(lines) == 4 and not any("left" in line for line in lines[:3]), lines
     assert "(7.0%), 3.1 h left" in lines[3]  # 500 steps a minute, not the warm-up's 5,900
+
+
+def test_the_live_bar_says_when_the_run_is_evaluating() -> None:
+    from pixeldrive.cli.train import _progress_printer
+
+    bar, show = _progress_printer(live=True)
+    show({"kind": "tick", "steps": 500, "total_steps": 1000, "steps_per_s": 10.0,
+          "exploration": 0.5, "last_eval": None, "updates": 10})
+    assert bar.tasks[0].fields["status"].startswith("10 steps/s")
+    show({"kind": "evaluating", "done": 3, "total": 20, "steps": 500, "total_steps": 1000})
+    assert bar.tasks[0].fields["status"] == "evaluating: episode 3 of 20"
+    assert bar.tasks[0].completed == 500

@@ -58,8 +58,13 @@ def load_every_checkpoint(run_dir: Path) -> list[Path]:
 def test_a_short_run_writes_its_folder(run_dir: Path) -> None:
     cfg = make_config("dqn", total_steps=200, start_training_at=40, eval_interval=100,
                       snapshot_interval=4, evaluation_samples=1)
-    result = Trainer(cfg, run_dir).train()
+    rows: list[dict] = []
+    result = Trainer(cfg, run_dir, progress=rows.append).train()
     assert result["stop_reason"] == "total_steps" and result["steps"] == 200
+    # the progress callback hears of each episode, and of each evaluation episode as it ends
+    assert sum(r["kind"] == "episode" for r in rows) == 200 // EPISODE_STEPS
+    assert [(r["steps"], r["done"], r["total"]) for r in rows if r["kind"] == "evaluating"] \
+        == [(100, 1, 1), (200, 1, 1)]
 
     assert load_run_config(run_dir) == cfg
     episodes = jsonl(run_dir / "episodes.jsonl")
