@@ -50,6 +50,7 @@ from typing import Any
 import torch
 
 from pixeldrive.checkpoint import CheckpointError, atomic_write_text, read_meta, resolve_checkpoint
+from pixeldrive.cli.train import progress_printer
 from pixeldrive.report import read_jsonl
 from pixeldrive.sim.seeds import parse_seed_list
 from pixeldrive.train import Trainer, load_run_config, truncate_jsonl
@@ -97,8 +98,8 @@ class ReportingTrainer(Trainer):
     (logged to picks.jsonl), and that one is what the Trainer ranks for `checkpoints/best`."""
 
     def __init__(self, cfg, run_dir: Path, resume: bool, on_eval,
-                 pick_seeds: list[int] | None = None) -> None:
-        super().__init__(cfg, run_dir, resume=resume)
+                 pick_seeds: list[int] | None = None, progress=None) -> None:
+        super().__init__(cfg, run_dir, resume=resume, progress=progress)
         self.on_eval, self.pick_seeds, self._log_as = on_eval, pick_seeds, None
         if resume:  # as the Trainer does with evals.jsonl
             steps = self.counters.steps
@@ -146,10 +147,14 @@ def run_ours(name: str, seed: int, args, run_dir: Path, record) -> list[dict]:
             print(f"{name} seed {seed}: finished at {steps} env steps, skipped")
             return our_curve(run_dir)
     pick_seeds = parse_seed_list(args.pick_tracks) if args.pick_tracks else None
-    trainer = ReportingTrainer(cfg, run_dir, steps is not None, record, pick_seeds)
+    # a line every --log-every seconds between the evaluations' lines (a bar on a terminal)
+    bar, progress = progress_printer(every_s=args.log_every, label=f"{name} seed {seed}")
+    trainer = ReportingTrainer(cfg, run_dir, steps is not None, record, pick_seeds, progress)
     for row in our_curve(run_dir):  # what a resumed run measured before
         record(row, quiet=True)
-    if trainer.train()["stop_reason"] in ("SIGINT", "SIGTERM"):
+    with bar:
+        stop_reason = trainer.train()["stop_reason"]
+    if stop_reason in ("SIGINT", "SIGTERM"):
         raise KeyboardInterrupt
     return our_curve(run_dir)
 
@@ -178,6 +183,9 @@ def parser() -> argparse.ArgumentParser:
                     help="the track generator's settings, for training and held-out tracks")
     ap.add_argument("--device", default="cpu", help="cpu or cuda, for every entry")
     ap.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: torch's)")
+    ap.add_argument("--log-every", type=float, default=300.0, metavar="SECONDS",
+                    help="off a terminal, a progress line (steps, time left, last episode) "
+                         "this often between evaluations, on stderr; our entries only")
     ap.add_argument("--demos", metavar="DATASET", help="demonstrations for the *-demos entries "
                     "(e.g. pixeldrive record --disturb 0.2 --episodes 40 --track-seed 0-49)")
     ap.add_argument("--demo-updates", type=int, default=2000,

@@ -118,15 +118,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     r.set_defaults(func=run_report)
 
 
-def _progress_printer(live: bool | None = None, every_s: float = 60.0,
-                      clock=time.monotonic):
-    """The training progress: a live bar on a terminal; elsewhere (a log file, a pipe) a plain
-    line every `every_s` seconds and one per evaluation, since a bar there prints nothing
-    until the run ends."""
+def progress_printer(live: bool | None = None, every_s: float = 60.0,
+                     clock=time.monotonic, label: str = "train"):
+    """A `Trainer`'s progress callback and the bar it drives: a live bar on a terminal;
+    elsewhere (a log file, a pipe) a plain line every `every_s` seconds and one per
+    evaluation, since a bar there prints nothing until the run ends. Lines start `label`."""
+    from rich.markup import escape
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     live = console.is_terminal if live is None else live
-    bar = Progress(TextColumn("[bold]train[/bold]"), BarColumn(), TextColumn("{task.completed:>9,}"
+    bar = Progress(TextColumn(f"[bold]{escape(label)}[/bold]"), BarColumn(), TextColumn("{task.completed:>9,}"
                    " / {task.total:,} steps"), TimeRemainingColumn(),
                    TextColumn("{task.fields[status]}"), console=console, transient=False,
                    disable=not live)
@@ -136,7 +137,7 @@ def _progress_printer(live: bool | None = None, every_s: float = 60.0,
 
     def log_line(row: dict, parts: list[str], now: float) -> None:
         steps, total = row["steps"], row["total_steps"]
-        head = f"train {steps:,} / {total:,} steps ({steps / max(total, 1):.1%})"
+        head = f"{label} {steps:,} / {total:,} steps ({steps / max(total, 1):.1%})"
         # the pace since the last line, once updates run: the warm-up before the first
         # update steps several times faster and would promise far too early an end
         was_updating, state["updating"] = state["updating"], bool(row.get("updates"))
@@ -228,7 +229,7 @@ def run_train(args: argparse.Namespace) -> int:
     else:
         cfg = load_config(args.config or DEFAULT_PRESET, _overrides(args))
         run_dir = Path(args.run_dir or f"runs/{time.strftime('%Y%m%d-%H%M%S')}-{cfg.algorithm}")
-    bar, show = _progress_printer()
+    bar, show = progress_printer()
     trainer = Trainer(cfg, run_dir, resume=bool(args.resume), progress=show)
     console.print(f"run folder: [bold]{run_dir}[/bold]  ({cfg.algorithm}, {cfg.env.source}, "
                   f"{cfg.total_steps:,} steps{_encoder_arithmetic(trainer.agent)})")

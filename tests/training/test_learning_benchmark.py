@@ -6,6 +6,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -37,6 +38,9 @@ def test_tiny_budget_records_curves_and_resumes(tmp_path: Path, capsys) -> None:
     for item in ("buffer_size=1000", "learning_starts=100"):
         argv += ["--sb3-set", item]
     assert bench.main(argv) == 0
+    # between evaluations our entry says where it is, on stderr (here: a log, not a terminal)
+    err = capsys.readouterr().err
+    assert re.search(r"^dqn seed 0 [\d,]+ / 300 steps \(", err, re.M), err
 
     result = json.loads(out.read_text())
     assert result["machine"]["cpus"] and result["machine"]["torch"]

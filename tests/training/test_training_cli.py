@@ -237,10 +237,10 @@ def test_sim_smoke_run_end_to_end(tmp_path: Path, capsys) -> None:
 
 
 def test_progress_off_a_terminal_is_a_line_a_minute_and_one_per_evaluation(capsys) -> None:
-    from pixeldrive.cli.train import _progress_printer
+    from pixeldrive.cli.train import progress_printer
 
     now = [0.0]
-    bar, show = _progress_printer(live=False, every_s=60.0, clock=lambda: now[0])
+    bar, show = progress_printer(live=False, every_s=60.0, clock=lambda: now[0])
 
     def tick(steps: int, ev: dict | None = None, updates: int = 10) -> None:
         show({"kind": "tick", "steps": steps, "total_steps": 10_000, "steps_per_s": 10.0,
@@ -269,10 +269,10 @@ def test_progress_off_a_terminal_is_a_line_a_minute_and_one_per_evaluation(capsy
 
 
 def test_progress_off_a_terminal_gives_no_time_left_from_the_warm_up(capsys) -> None:
-    from pixeldrive.cli.train import _progress_printer
+    from pixeldrive.cli.train import progress_printer
 
     now = [0.0]
-    bar, show = _progress_printer(live=False, every_s=60.0, clock=lambda: now[0])
+    bar, show = progress_printer(live=False, every_s=60.0, clock=lambda: now[0])
     with bar:
         for t, steps, updates in ((0.0, 100, 0), (60.0, 6000, 0), (120.0, 6500, 125),
                                   (180.0, 7000, 250)):
@@ -285,9 +285,9 @@ def test_progress_off_a_terminal_gives_no_time_left_from_the_warm_up(capsys) -> 
 
 
 def test_the_live_bar_says_when_the_run_is_evaluating() -> None:
-    from pixeldrive.cli.train import _progress_printer
+    from pixeldrive.cli.train import progress_printer
 
-    bar, show = _progress_printer(live=True)
+    bar, show = progress_printer(live=True)
     show({"kind": "tick", "steps": 500, "total_steps": 1000, "steps_per_s": 10.0,
           "exploration": 0.5, "last_eval": None, "updates": 10})
     assert bar.tasks[0].fields["status"].startswith("10 steps/s")
