@@ -127,10 +127,10 @@ def progress_printer(live: bool | None = None, every_s: float = 60.0,
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     live = console.is_terminal if live is None else live
-    bar = Progress(TextColumn(f"[bold]{escape(label)}[/bold]"), BarColumn(), TextColumn("{task.completed:>9,}"
-                   " / {task.total:,} steps"), TimeRemainingColumn(),
-                   TextColumn("{task.fields[status]}"), console=console, transient=False,
-                   disable=not live)
+    bar = Progress(TextColumn(f"[bold]{escape(label)}[/bold]"), BarColumn(),
+                   TextColumn("{task.completed:>9,} / {task.total:,} steps"),
+                   TimeRemainingColumn(), TextColumn("{task.fields[status]}"), console=console,
+                   transient=False, disable=not live)
     task = bar.add_task("train", total=1, status="")
     state: dict = {"ep": None, "printed": None, "printed_steps": 0, "eval_steps": None,
                    "updating": False}
