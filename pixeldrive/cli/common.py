@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import time
 from collections.abc import Callable, Iterator
 from typing import TYPE_CHECKING
 
@@ -60,12 +61,59 @@ def human_size(n: float) -> str:
     return f"{n:.1f} GiB"
 
 
-def progress_bar(what: str) -> Progress:
-    """A transient step counter on stderr; its task takes a `status` field."""
+def progress_bar(what: str, live: bool | None = None, every_s: float = 30.0,
+                 clock: Callable[[], float] = time.monotonic) -> Progress | LogProgress:
+    """A step counter on stderr whose task takes a `status` field: a transient bar on a
+    terminal; elsewhere, where a bar prints nothing, a line every `every_s` seconds."""
+    if not (console.is_terminal if live is None else live):
+        return LogProgress(what, every_s, clock)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
     return Progress(TextColumn(f"[bold]{what}[/bold]"), BarColumn(), MofNCompleteColumn(),
                     TextColumn("{task.fields[status]}"), console=console, transient=True)
+
+
+class LogProgress:
+    """The part of rich's `Progress` the commands use, for a log file or a pipe: a plain
+    "what k / n | status" line once `every_s` seconds have passed since the last (or the
+    start), so work that ends sooner prints nothing."""
+
+    def __init__(self, what: str, every_s: float = 30.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.what, self.every_s, self.clock = what, every_s, clock
+        self.tasks: list[dict] = []
+        self._last = clock()
+
+    def __enter__(self) -> LogProgress:
+        self._last = self.clock()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def add_task(self, description: str, total: float | None = None, **fields: object) -> int:
+        self.tasks.append({"completed": 0, "total": total, **fields})
+        return len(self.tasks) - 1
+
+    def update(self, task: int, *, completed: float | None = None, total: float | None = None,
+               advance: float | None = None, **fields: object) -> None:
+        t = self.tasks[task]
+        if total is not None:
+            t["total"] = total
+        if completed is not None:
+            t["completed"] = completed
+        if advance is not None:
+            t["completed"] += advance
+        t.update(fields)
+        now = self.clock()
+        if now - self._last >= self.every_s:
+            self._last = now
+            of = f" / {t['total']:,}" if t["total"] is not None else ""
+            status = f" | {t['status']}" if t.get("status") else ""
+            console.print(f"{self.what} {t['completed']:,}{of}{status}")
+
+    def advance(self, task: int, advance: float = 1) -> None:
+        self.update(task, advance=advance)
 
 
 @contextlib.contextmanager

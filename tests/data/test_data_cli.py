@@ -44,6 +44,46 @@ def test_record_append_replay_info_verify(tmp_path, capsys):
     assert "OK: 3 episodes" in capsys.readouterr().err
 
 
+def test_verify_off_a_terminal_prints_a_progress_line_every_interval(tmp_path, capsys,
+                                                                     monkeypatch):
+    import pixeldrive.cli.data as data_cli
+    from pixeldrive.cli.common import LogProgress, progress_bar
+
+    out = str(tmp_path / "ds")
+    assert main(["record", "--out", out, "--max-steps", "10", "--episodes", "3"]) == 0
+    assert isinstance(progress_bar("verify", live=False), LogProgress)
+    assert not isinstance(progress_bar("verify", live=True), LogProgress)
+    now = [0.0]
+
+    def clock() -> float:  # 20 s pass at each look: 40 s by the second episode, 20 more by the third
+        now[0] += 20.0
+        return now[0]
+
+    monkeypatch.setattr(data_cli, "progress_bar",
+                        lambda what: LogProgress(what, every_s=30.0, clock=clock))
+    capsys.readouterr()
+    assert main(["dataset", "verify", out]) == 0
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("verify")]
+    assert lines == ["verify 2 / 3"], lines
+
+
+def test_log_progress_waits_an_interval_and_shows_status_and_unknown_totals(capsys) -> None:
+    from pixeldrive.cli.common import LogProgress
+
+    now = [0.0]
+    bar = LogProgress("import", every_s=30.0, clock=lambda: now[0])
+    with bar:
+        task = bar.add_task("import", total=None, status="")
+        bar.update(task, completed=5)  # work that ends within the interval prints nothing
+        now[0] = 31.0
+        bar.update(task, completed=40, status="row 40")
+        now[0] = 45.0
+        bar.advance(task)
+        now[0] = 62.0
+        bar.update(task, total=100, advance=9)
+    assert capsys.readouterr().err.splitlines() == ["import 40 | row 40", "import 50 / 100 | row 40"]
+
+
 def test_record_needs_force_to_replace_and_verify_fails_on_damage(tmp_path, capsys):
     out = str(tmp_path / "ds")
     assert main(["record", "--out", out, "--max-steps", "10", "--episodes", "2"]) == 0
