@@ -30,6 +30,7 @@ from host import host
 
 from models import build_q_network
 from pixeldrive.agents.base import make_optimizer, resolve_precision
+from pixeldrive.checkpoint import atomic_write_text
 from pixeldrive.config import OptimizerConfig
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -109,9 +110,7 @@ def main() -> int:
               f"bf16/fp32 {k['bf16_over_fp32']:.2f}")
     print(f"  auto picks {results['auto_resolves_to']}; the faster update here is {faster}")
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(results, indent=2) + "\n")
-    tmp.replace(args.out)
+    atomic_write_text(args.out, json.dumps(results, indent=2) + "\n")
     print(f"wrote {args.out}")
     return 0
 
