@@ -15,9 +15,9 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from pixeldrive.models.encoders import bf16_supported
 
 import pixeldrive
-from models.encoders import bf16_supported
 
 
 def cpu_model() -> str:

@@ -27,8 +27,8 @@ from pathlib import Path
 
 import torch
 from host import host
+from pixeldrive.models import build_q_network
 
-from models import build_q_network
 from pixeldrive.agents.base import make_optimizer, resolve_precision
 from pixeldrive.checkpoint import atomic_write_text
 from pixeldrive.config import OptimizerConfig

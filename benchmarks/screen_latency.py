@@ -35,9 +35,9 @@ def percentiles(ms: list[float]) -> dict:
 
 def agent_loop(title: str, display: str, loops: int, net, table) -> dict:
     import torch
+    from pixeldrive.actuation import Controls, XTestKeyboard
+    from pixeldrive.capture import ScreenCapture
 
-    from actuation import Controls, XTestKeyboard
-    from capture import ScreenCapture
     from pixeldrive.envs.preprocess import preprocess_frame
     from pixeldrive.envs.stack import FrameStacker
 
@@ -70,7 +70,7 @@ def agent_loop(title: str, display: str, loops: int, net, table) -> dict:
 
 
 def capture_only(display: str, seconds: float, **where) -> dict:
-    from capture import ScreenCapture
+    from pixeldrive.capture import ScreenCapture
 
     grabs: list[float] = []
     with ScreenCapture(display=display, **where) as cap:
@@ -117,9 +117,9 @@ def main() -> None:
     args = ap.parse_args()
 
     import torch
+    from pixeldrive.capture import VirtualDisplay
+    from pixeldrive.models import build_q_network
 
-    from capture import VirtualDisplay
-    from models import build_q_network
     from pixeldrive.window import launch_window, stop_process
 
     # One thread: the game needs the other core; two threads fight it and the p99 explodes.

@@ -65,11 +65,11 @@ import gymnasium as gym
 import stable_baselines3
 import torch
 from host import host
+from pixeldrive.models import MnihEncoder, build_q_network
 from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
-from models import MnihEncoder, build_q_network
 from pixeldrive.agents.base import make_optimizer, resolve_precision
 from pixeldrive.config import OptimizerConfig, TrainConfig, load_config
 from pixeldrive.envs.factory import make_env

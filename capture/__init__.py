@@ -5,8 +5,8 @@ Everything here works on X11 (a real display or a headless Xvfb started with
 (``pip install 'pixeldrive[x11]'``), imported only when a window is asked for.
 """
 
-from capture.display import VirtualDisplay, display_available, require_display
-from capture.errors import (
+from .display import VirtualDisplay, display_available, require_display
+from .errors import (
     CaptureError,
     NoDisplayError,
     RegionError,
@@ -17,9 +17,9 @@ from capture.errors import (
     WindowNotFoundError,
     XlibMissingError,
 )
-from capture.region import Region, list_monitors, screen_region
-from capture.screen import CaptureStats, Frame, ScreenCapture, bgra_to_rgb
-from capture.windows import WindowInfo, X11Connection, find_window, list_windows, window_region
+from .region import Region, list_monitors, screen_region
+from .screen import CaptureStats, Frame, ScreenCapture, bgra_to_rgb
+from .windows import WindowInfo, X11Connection, find_window, list_windows, window_region
 
 __all__ = [
     "CaptureError",

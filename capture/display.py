@@ -9,7 +9,7 @@ import time
 from types import TracebackType
 from typing import Any
 
-from capture.errors import NoDisplayError, VirtualDisplayError
+from .errors import NoDisplayError, VirtualDisplayError
 
 _START_XVFB_HINT = (
     "run with --headless to capture from a virtual display, or start Xvfb yourself: "

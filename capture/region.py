@@ -6,7 +6,7 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from capture.errors import RegionError, RegionOutsideScreenError
+from .errors import RegionError, RegionOutsideScreenError
 
 _MONITOR_RE = re.compile(r"^\s*monitor\s*:\s*(\S*)\s*$", re.IGNORECASE)
 
@@ -165,7 +165,7 @@ class Region:
 
 def list_monitors(display: str | None = None) -> list[dict[str, int]]:
     """The mss monitor list of an X display: entry 0 is the whole screen, then each monitor."""
-    from capture.display import require_display, x_connection_error
+    from .display import require_display, x_connection_error
 
     name = require_display(display)
     import mss

@@ -11,10 +11,10 @@ from typing import Any
 
 import numpy as np
 
-from capture.display import require_display, x_connection_error
-from capture.errors import CaptureError, WindowClosedError
-from capture.region import Region
-from capture.windows import MatchMode, WindowInfo, X11Connection
+from .display import require_display, x_connection_error
+from .errors import CaptureError, WindowClosedError
+from .region import Region
+from .windows import MatchMode, WindowInfo, X11Connection
 
 # A grab asked for later than its slot by more than this fraction of the period counts as an
 # overrun; smaller slips are scheduler noise, not a caller that is too slow for the target rate.

@@ -8,15 +8,15 @@ from dataclasses import dataclass
 from types import TracebackType
 from typing import Any, Literal
 
-from capture.display import require_display, resolve_display_name, x_connection_error
-from capture.errors import (
+from .display import require_display, resolve_display_name, x_connection_error
+from .errors import (
     NoDisplayError,
     WindowClosedError,
     WindowHiddenError,
     WindowNotFoundError,
     XlibMissingError,
 )
-from capture.region import Region
+from .region import Region
 
 MatchMode = Literal["substring", "exact", "regex"]
 MATCH_MODES: tuple[str, ...] = ("substring", "exact", "regex")

@@ -5,11 +5,11 @@ Observations are ``(B, 4, 128, 128)`` uint8 frame stacks (the encoder divides by
 (steer in [-1, 1], accel and brake in [0, 1]); critics return ``(B, 1)``.
 """
 
-from models.builders import build_actor_critic, build_encoder, build_q_network, encoder_factory
-from models.encoders import MnihEncoder, StateEncoder, conv_output_size, mnih_min_input_size
-from models.heads import ACTION_DIM, ActorHead, CriticHead, DuelingQHead, QHead
-from models.networks import Actor, ActorCritic, Critic, QNetwork, TwinCritic
-from models.utils import count_parameters
+from .builders import build_actor_critic, build_encoder, build_q_network, encoder_factory
+from .encoders import MnihEncoder, StateEncoder, conv_output_size, mnih_min_input_size
+from .heads import ACTION_DIM, ActorHead, CriticHead, DuelingQHead, QHead
+from .networks import Actor, ActorCritic, Critic, QNetwork, TwinCritic
+from .utils import count_parameters
 
 __all__ = [
     "ACTION_DIM",

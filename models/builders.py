@@ -11,9 +11,9 @@ from collections.abc import Callable, Sequence
 
 from torch import nn
 
-from models.encoders import MnihEncoder, StateEncoder, mnih_min_input_size
-from models.heads import ACTION_DIM, ActorHead, CriticHead, DuelingQHead, QHead
-from models.networks import Actor, ActorCritic, Critic, QNetwork, TwinCritic
+from .encoders import MnihEncoder, StateEncoder, mnih_min_input_size
+from .heads import ACTION_DIM, ActorHead, CriticHead, DuelingQHead, QHead
+from .networks import Actor, ActorCritic, Critic, QNetwork, TwinCritic
 
 ObsShape = int | Sequence[int]
 

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
-from models.utils import check_batch_vectors
+from .utils import check_batch_vectors
 
 # (out_channels, kernel, stride) of the three conv layers of the pixel encoder.
 MNIH_CONV_SPEC: tuple[tuple[int, int, int], ...] = ((32, 16, 4), (64, 7, 2), (64, 3, 1))

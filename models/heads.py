@@ -11,7 +11,7 @@ import math
 import torch
 from torch import nn
 
-from models.utils import check_batch_norm_batch, check_batch_vectors, check_same_batch
+from .utils import check_batch_norm_batch, check_batch_vectors, check_same_batch
 
 # The controller action layout the actor emits: steer in [-1, 1], accel and brake in [0, 1].
 ACTION_DIM = 3

@@ -20,7 +20,7 @@ from collections.abc import Callable
 import torch
 from torch import nn
 
-from models.heads import ActorHead, CriticHead
+from .heads import ActorHead, CriticHead
 
 
 def _check_compatible(name: str, encoder: nn.Module, head: nn.Module) -> None:

@@ -332,7 +332,7 @@ def validate_config(data: Any, source: str = "<config>") -> TrainConfig:
 
 def preset_path(name: str) -> Path:
     """The file of a shipped preset, from the checkout or an installed copy."""
-    path = resources.files("configs").joinpath(f"{name}.yaml")
+    path = resources.files("pixeldrive.configs").joinpath(f"{name}.yaml")
     return Path(str(path))
 
 

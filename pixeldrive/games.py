@@ -29,7 +29,7 @@ class _Strict(BaseModel):
 def _check_region_text(value: str | None) -> str | None:
     if value is None:
         return None
-    from capture import Region, RegionError
+    from pixeldrive.capture import Region, RegionError
 
     try:
         if not value.strip().startswith("monitor:"):
@@ -149,7 +149,7 @@ class GameProfile(_Strict):
 
     def actuator_kwargs(self, name: str, display: str | None = None) -> dict[str, Any]:
         """Keyword arguments for `actuation.make_actuator(name, ...)` from this profile."""
-        from actuation import KeyBindings
+        from pixeldrive.actuation import KeyBindings
 
         kw: dict[str, Any] = {"max_steer_rate": self.max_steer_rate}
         if name == "xtest":
@@ -173,7 +173,7 @@ def validate_profile(data: Any, source: str = "<profile>") -> GameProfile:
 
 def games_dir() -> Path:
     """The folder of the shipped profiles, in the checkout or the installed package."""
-    return Path(str(resources.files("configs").joinpath(GAMES_PACKAGE_DIR)))
+    return Path(str(resources.files("pixeldrive.configs").joinpath(GAMES_PACKAGE_DIR)))
 
 
 def list_games() -> list[str]:
@@ -207,14 +207,14 @@ class KeyTapper:
     """
 
     def __init__(self, display: str | None = None) -> None:
-        from actuation._deps import require
+        from pixeldrive.actuation._deps import require
 
         require("Xlib", extra="x11", backend="the reset key sequence", package="python-xlib")
         from Xlib import XK, X
         from Xlib import display as xdisplay
         from Xlib.ext import xtest
 
-        from capture import require_display
+        from pixeldrive.capture import require_display
 
         self._X, self._XK, self._xtest = X, XK, xtest
         self._display = xdisplay.Display(require_display(display))

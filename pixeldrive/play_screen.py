@@ -73,7 +73,7 @@ def run_play_screen(args: argparse.Namespace) -> int:
     """The `play --source screen` command; prints progress and returns the exit status."""
     from rich.markup import escape
 
-    from capture import CaptureError
+    from pixeldrive.capture import CaptureError
 
     from .cli.common import console
 
@@ -105,7 +105,7 @@ def game_session(profile: GameProfile, headless: bool, title: str,
     if not headless:
         yield None
         return
-    from capture import VirtualDisplay
+    from pixeldrive.capture import VirtualDisplay
 
     from .window import launch_window, parse_size, stop_process, wait_for_window
 

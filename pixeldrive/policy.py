@@ -17,13 +17,11 @@ from .checkpoint import (
 )
 from .config import ConfigError, TrainConfig, validate_config
 
-PRETRAINED_DIR = Path(__file__).resolve().parent.parent / "models" / "pretrained"
-
 
 def resolve(name_or_path: str) -> Path:
     """`pretrained` (or `pretrained/NAME`) names the shipped agent; anything else is a path."""
     if name_or_path == "pretrained" or name_or_path.startswith("pretrained/"):
-        import models
+        from . import models
 
         base = Path(models.__file__).resolve().parent / "pretrained"
         sub = name_or_path.partition("/")[2]

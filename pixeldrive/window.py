@@ -106,7 +106,7 @@ class SimWindow:
         try:
             self.root = tkinter.Tk()
         except tkinter.TclError as exc:
-            from capture import NoDisplayError
+            from pixeldrive.capture import NoDisplayError
 
             raise NoDisplayError(f"cannot open a window on DISPLAY="
                                  f"{os.environ.get('DISPLAY')!r}: {exc}") from None
@@ -293,7 +293,7 @@ def launch_window(args: Sequence[str], title: str, display: str | None = None,
 def wait_for_window(title: str, display: str | None = None, timeout: float = 20.0,
                     match: str = "exact", proc: subprocess.Popen | None = None) -> Any:
     """Poll until a window with `title` is viewable; fail early if `proc` exits first."""
-    from capture import WindowNotFoundError, find_window
+    from pixeldrive.capture import WindowNotFoundError, find_window
 
     deadline = time.monotonic() + timeout
     while True:

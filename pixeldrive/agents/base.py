@@ -21,7 +21,7 @@ from .replay import Batch
 
 def resolve_precision(precision: str, device: str | torch.device) -> str:
     """"auto" → "bf16" where bfloat16 runs natively on `device`, else "fp32"."""
-    from models.encoders import bf16_supported
+    from pixeldrive.models.encoders import bf16_supported
 
     if precision == "auto":
         return "bf16" if bf16_supported(device) else "fp32"

@@ -15,8 +15,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from models import build_actor_critic
-from models.heads import BRAKE, limit_throttle
+from pixeldrive.models import build_actor_critic
+from pixeldrive.models.heads import BRAKE, limit_throttle
 
 from ..config import TrainConfig
 from .base import (

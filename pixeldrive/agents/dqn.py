@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from models import build_q_network
+from pixeldrive.models import build_q_network
 
 from ..config import TrainConfig
 from .base import (

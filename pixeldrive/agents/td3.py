@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import torch
 
-from models.heads import limit_throttle
+from pixeldrive.models.heads import limit_throttle
 
 from .base import td_loss
 from .ddpg import ACTION_HIGH, ACTION_LOW, DDPGAgent

@@ -12,7 +12,7 @@ import sys
 
 from rich.markup import escape
 
-from capture import CaptureError
+from pixeldrive.capture import CaptureError
 
 from .. import __version__
 from .common import console

@@ -76,7 +76,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run_window(args: argparse.Namespace) -> int:
     from rich.markup import escape
 
-    from capture import CaptureError
+    from pixeldrive.capture import CaptureError
 
     try:
         if args.list:
@@ -97,7 +97,7 @@ def run_window(args: argparse.Namespace) -> int:
 
 
 def _list_windows() -> int:
-    from capture import list_windows, require_display
+    from pixeldrive.capture import list_windows, require_display
 
     display = require_display()
     windows = list_windows(display)

@@ -198,7 +198,7 @@ def _duration(seconds: float) -> str:
 
 def _encoder_arithmetic(agent) -> str:
     """", pixel encoder in bf16" or in fp32, with why fp32 is slow: hours depend on it."""
-    from models.encoders import MnihEncoder, bf16_supported
+    from pixeldrive.models.encoders import MnihEncoder, bf16_supported
 
     precisions = {m.precision for m in agent.policy_module().modules()
                   if isinstance(m, MnihEncoder)}

@@ -155,7 +155,7 @@ class ScreenEnv(gym.Env):
                  control_hz: float | None = None, max_steps: int | None = None, size: int = 128,
                  stack: int = 4, overrun_tolerance: float = 0.5, reset_keys: bool = True,
                  render_mode: str | None = None) -> None:
-        from capture import require_display
+        from pixeldrive.capture import require_display
 
         self.profile = game if isinstance(game, GameProfile) else load_profile(game)
         p = self.profile
@@ -196,7 +196,7 @@ class ScreenEnv(gym.Env):
             raise
 
     def _open_capture(self) -> None:
-        from capture import ScreenCapture, WindowNotFoundError
+        from pixeldrive.capture import ScreenCapture, WindowNotFoundError
 
         p = self.profile
         try:
@@ -210,7 +210,7 @@ class ScreenEnv(gym.Env):
             raise WindowNotFoundError(f"{exc}{hint}") from None
 
     def _open_actuator(self, actuator: Any) -> None:
-        from actuation import BACKENDS, Actuator
+        from pixeldrive.actuation import BACKENDS, Actuator
 
         if isinstance(actuator, Actuator):
             self.actuator = actuator
@@ -226,7 +226,7 @@ class ScreenEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        from capture import WindowClosedError
+        from pixeldrive.capture import WindowClosedError
 
         self._check_open()
         self.actuator.neutral()
@@ -265,8 +265,8 @@ class ScreenEnv(gym.Env):
         self._check_open()
         if self._t_end is None:
             raise RuntimeError("ScreenEnv.step called before reset")
-        from actuation import Controls
-        from capture import CaptureError, WindowClosedError
+        from pixeldrive.actuation import Controls
+        from pixeldrive.capture import CaptureError, WindowClosedError
 
         steer, accel, brake = validate_action(action)
         sent_at = time.monotonic()

@@ -7,8 +7,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-
-from actuation import safety
+from pixeldrive.actuation import safety
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 

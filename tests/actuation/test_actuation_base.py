@@ -5,8 +5,7 @@ import signal
 
 import numpy as np
 import pytest
-
-from actuation import (
+from pixeldrive.actuation import (
     DEFAULT_MAX_STEER_RATE,
     ActuatorClosedError,
     Controls,
@@ -16,7 +15,7 @@ from actuation import (
     release_all,
     safety,
 )
-from actuation.base import Actuator
+from pixeldrive.actuation.base import Actuator
 
 
 class FailingNeutral(RecordingActuator):

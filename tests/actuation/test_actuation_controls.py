@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-
-from actuation import Controls
+from pixeldrive.actuation import Controls
 
 
 def test_neutral_is_all_zero() -> None:

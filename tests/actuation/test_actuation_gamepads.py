@@ -9,8 +9,7 @@ from collections import namedtuple
 from types import SimpleNamespace
 
 import pytest
-
-from actuation import (
+from pixeldrive.actuation import (
     BackendUnavailableError,
     Controls,
     DeviceUnavailableError,

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-
-from actuation import Controls, DutyCycleScheduler, KeyBindings
+from pixeldrive.actuation import Controls, DutyCycleScheduler, KeyBindings
 
 PERIOD = 0.1
 STEP = 1e-4  # 1000 samples per period

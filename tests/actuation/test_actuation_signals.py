@@ -11,7 +11,7 @@ import pytest
 
 CHILD = r"""
 import os, signal, sys, time
-from actuation import Controls, RecordingActuator
+from pixeldrive.actuation import Controls, RecordingActuator
 
 out, mode = sys.argv[1], sys.argv[2]
 

@@ -9,9 +9,7 @@ import time
 from collections.abc import Iterator
 
 import pytest
-from Xlib import XK, display
-
-from actuation import (
+from pixeldrive.actuation import (
     BackendUnavailableError,
     Controls,
     DeviceUnavailableError,
@@ -19,6 +17,7 @@ from actuation import (
     XTestKeyboard,
     make_actuator,
 )
+from Xlib import XK, display
 
 ARROWS = ("Left", "Right", "Up", "Down")
 
@@ -165,7 +164,7 @@ def test_missing_xlib_names_the_extra(monkeypatch) -> None:
 
 CHILD = """
 import sys
-from actuation import Controls, XTestKeyboard
+from pixeldrive.actuation import Controls, XTestKeyboard
 kb = XTestKeyboard(sys.argv[1], max_steer_rate=None)
 kb.send(Controls(-1.0, 1.0, 0.0))
 print("ready", flush=True)

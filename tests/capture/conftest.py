@@ -7,8 +7,7 @@ from collections.abc import Callable, Iterator
 
 import pytest
 from capture_testlib import SCREEN, TkWindow
-
-from capture import VirtualDisplay
+from pixeldrive.capture import VirtualDisplay
 
 
 @pytest.fixture(scope="module")

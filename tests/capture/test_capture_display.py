@@ -6,8 +6,7 @@ import os
 from pathlib import Path
 
 import pytest
-
-from capture import (
+from pixeldrive.capture import (
     NoDisplayError,
     ScreenCapture,
     VirtualDisplay,

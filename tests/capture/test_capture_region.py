@@ -3,8 +3,13 @@
 from __future__ import annotations
 
 import pytest
-
-from capture import Region, RegionError, RegionOutsideScreenError, list_monitors, screen_region
+from pixeldrive.capture import (
+    Region,
+    RegionError,
+    RegionOutsideScreenError,
+    list_monitors,
+    screen_region,
+)
 
 MONITORS = [
     {"left": 0, "top": 0, "width": 3840, "height": 1080},

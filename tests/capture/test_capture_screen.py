@@ -8,8 +8,7 @@ import time
 import numpy as np
 import pytest
 from capture_testlib import HEIGHT, WIDTH, expected_window_image, hex_rgb
-
-from capture import (
+from pixeldrive.capture import (
     CaptureError,
     Region,
     RegionOutsideScreenError,

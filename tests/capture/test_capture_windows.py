@@ -8,8 +8,7 @@ import time
 import numpy as np
 import pytest
 from capture_testlib import HEIGHT, WIDTH, expected_window_image
-
-from capture import (
+from pixeldrive.capture import (
     Region,
     ScreenCapture,
     WindowClosedError,

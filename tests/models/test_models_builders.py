@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import pytest
 import torch
-from safetensors.torch import load_file, load_model, save_file, save_model
-from torch import nn
-
-from models import (
+from pixeldrive.models import (
     DuelingQHead,
     MnihEncoder,
     QHead,
@@ -18,6 +15,8 @@ from models import (
     build_q_network,
     count_parameters,
 )
+from safetensors.torch import load_file, load_model, save_file, save_model
+from torch import nn
 
 OBS = (4, 128, 128)
 

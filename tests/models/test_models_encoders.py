@@ -8,9 +8,8 @@ import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pixeldrive.models import MnihEncoder, StateEncoder, conv_output_size, mnih_min_input_size
 from torch import nn
-
-from models import MnihEncoder, StateEncoder, conv_output_size, mnih_min_input_size
 
 
 def _convs(encoder: MnihEncoder) -> list[nn.Conv2d]:

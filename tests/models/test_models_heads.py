@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import pytest
 import torch
+from pixeldrive.models import ActorHead, CriticHead, DuelingQHead, QHead
+from pixeldrive.models.heads import limit_throttle, release_throttle
 from torch import nn
-
-from models import ActorHead, CriticHead, DuelingQHead, QHead
-from models.heads import limit_throttle, release_throttle
 
 FEATURES = 64
 

@@ -6,9 +6,7 @@ import copy
 
 import pytest
 import torch
-from torch import nn
-
-from models import (
+from pixeldrive.models import (
     Actor,
     ActorCritic,
     ActorHead,
@@ -22,6 +20,7 @@ from models import (
     build_actor_critic,
     count_parameters,
 )
+from torch import nn
 
 STATE_DIM = 29
 

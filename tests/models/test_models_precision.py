@@ -1,8 +1,7 @@
 import pytest
 import torch
-
-from models import MnihEncoder
-from models.encoders import bf16_supported
+from pixeldrive.models import MnihEncoder
+from pixeldrive.models.encoders import bf16_supported
 
 
 def test_bf16_encoder_matches_fp32_and_keeps_float32_outputs_and_grads():

@@ -6,10 +6,9 @@ import itertools
 from collections.abc import Callable, Iterator
 
 import pytest
+from pixeldrive.actuation import safety
+from pixeldrive.capture import VirtualDisplay
 from screen_testlib import SCREEN, SimWindowProcess
-
-from actuation import safety
-from capture import VirtualDisplay
 
 _titles = itertools.count()
 

@@ -8,11 +8,11 @@ import time
 import gymnasium as gym
 import numpy as np
 import pytest
+from pixeldrive.actuation import BackendUnavailableError, RecordingActuator
+from pixeldrive.capture import NoDisplayError, RegionOutsideScreenError, WindowNotFoundError
 from screen_testlib import SimWindowProcess, XConnection, restart
 
 import pixeldrive  # noqa: F401 - registers the envs
-from actuation import BackendUnavailableError, RecordingActuator
-from capture import NoDisplayError, RegionOutsideScreenError, WindowNotFoundError
 from pixeldrive.config import ConfigError
 from pixeldrive.envs.screen import PreviousAction, RewardSignal, ScreenEnv
 from pixeldrive.games import RewardConfig, load_profile

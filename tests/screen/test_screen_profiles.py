@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pixeldrive.actuation import KeyBindings
 
-from actuation import KeyBindings
 from pixeldrive.config import ConfigError
 from pixeldrive.envs.screen import (
     ConstantReward,
@@ -26,7 +26,7 @@ MINIMAL = {"name": "mygame", "window": "My Game"}
 
 
 def test_shipped_profiles_load_from_the_package() -> None:
-    assert games_dir() == Path(str(resources.files("configs").joinpath("games")))
+    assert games_dir() == Path(str(resources.files("pixeldrive.configs").joinpath("games")))
     assert {"pixeldrive", "torcs"} <= set(list_games())
     builtin = load_profile("pixeldrive")
     assert (builtin.window, builtin.match, builtin.actuator) == ("pixeldrive", "exact", "xtest")

@@ -8,10 +8,10 @@ import time
 
 import numpy as np
 import pytest
+from pixeldrive.actuation import Controls, XTestKeyboard
+from pixeldrive.capture import ScreenCapture
 from screen_testlib import SimWindowProcess, XConnection, heading_change, restart
 
-from actuation import Controls, XTestKeyboard
-from capture import ScreenCapture
 from pixeldrive.window import WindowConfig, parse_size, ppm_bytes
 
 
