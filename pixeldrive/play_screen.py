@@ -3,26 +3,26 @@
 The policy is a checkpoint trained in the sim (loaded unchanged: Screen-v0 has Race-v0's
 spaces), a random driver (to check a profile end to end), or nobody (`keyboard-passthrough`:
 you drive, the loop only watches and measures). `--headless` runs everything on a private
-virtual display and, for a profile with a `launch` section, starts the game there.
+virtual display and, for a profile with a `launch` section, starts the game there. The
+command line builds a `ScreenPlayOptions`; `play_screen(options)` runs it.
 """
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import os
 import subprocess
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, Literal, get_args
 
 import numpy as np
 
-from .cli.common import threads_arg
 from .games import GameProfile, load_profile
 
-POLICIES = ("checkpoint", "random", "keyboard-passthrough")
+Policy = Literal["checkpoint", "random", "keyboard-passthrough"]
+POLICIES: tuple[str, ...] = get_args(Policy)
 ACTUATORS = ("xtest", "uinput", "vjoy", "vgamepad", "null")
 _STATUS_EVERY = 2.0  # seconds between status lines
 
@@ -43,59 +43,33 @@ class EpisodeReport:
         return asdict(self)
 
 
-def add_screen_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options `play --source screen` adds to the `play` command."""
-    g = parser.add_argument_group(
-        "screen (--source screen)",
-        "drive a game on the screen; its profile (configs/games/NAME.yaml) says which window "
-        "to capture, which keys or gamepad to use and how to restart a race")
-    g.add_argument("--game", default="pixeldrive",
-                   help="a shipped profile (pixeldrive, torcs) or a profile YAML file")
-    g.add_argument("--policy", choices=POLICIES, default=None,
-                   help="checkpoint (default when --checkpoint is given), random (default "
-                   "otherwise: checks capture, keys and resets end to end) or "
-                   "keyboard-passthrough (you drive; the loop sends nothing and measures)")
-    g.add_argument("--headless", action="store_true",
-                   help="run on a private virtual display (Xvfb) and start the game there "
-                   "when its profile can (the built-in window can)")
-    g.add_argument("--actuator", choices=ACTUATORS, default=None,
-                   help="override the profile's actuator (xtest keyboard, uinput/vjoy/vgamepad "
-                   "virtual pads, null sends nothing)")
-    g.add_argument("--title", help="capture this window title instead of the profile's")
-    g.add_argument("--hz", type=float, help="control rate instead of the profile's control_hz")
-    g.add_argument("--max-steps", type=int, help="steps per episode instead of the profile's")
-    g.add_argument("--threads", "--torch-threads", dest="torch_threads", type=threads_arg, metavar="N",
-                   default=1, help="torch CPU threads for the network (sim or screen); 1 keeps "
-                   "its latency steady while the game or other runs use the other cores")
+@dataclass(frozen=True)
+class ScreenPlayOptions:
+    """What `play_screen` drives, with what, and how long (the `play --source screen` options).
 
+    `game` is a shipped profile name, a profile YAML path or a `GameProfile`; `policy` defaults
+    to checkpoint when `checkpoint` is given, else random; `actuator`, `title`, `control_hz`
+    and `max_steps` override the profile's; `episodes` 0 runs until Ctrl-C; `track_seed` is
+    passed to the built-in window a `headless` run starts; `torch_threads` bounds the
+    network's CPU threads (None: torch's default).
+    """
 
-def run_play_screen(args: argparse.Namespace) -> int:
-    """The `play --source screen` command; prints progress and returns the exit status."""
-    from rich.markup import escape
+    game: str | GameProfile = "pixeldrive"
+    checkpoint: str | None = None
+    policy: Policy | None = None
+    headless: bool = False
+    episodes: int = 1
+    actuator: str | None = None
+    device: str = "cpu"
+    control_hz: float | None = None
+    max_steps: int | None = None
+    title: str | None = None
+    track_seed: int | str | None = None
+    torch_threads: int | None = 1
 
-    from pixeldrive.capture import CaptureError
-
-    from .cli.common import console
-
-    def log(line: str) -> None:
-        console.print(line, markup=False, highlight=False)
-
-    if getattr(args, "video", None):
-        raise ValueError("--video records the sim's own view; for --source screen record the "
-                         "screen itself (e.g. ffmpeg -f x11grab)")
-    if args.episodes < 0:
-        raise ValueError(f"--episodes must be 0 (until Ctrl-C) or more, got {args.episodes}")
-    track = getattr(args, "track_seed", None)
-    try:
-        reports = play_screen(
-            args.game, checkpoint=args.checkpoint, policy=args.policy, headless=args.headless,
-            episodes=args.episodes, actuator=args.actuator, device=args.device,
-            control_hz=args.hz, max_steps=args.max_steps, title=args.title,
-            track_seed=track, torch_threads=args.torch_threads, log=log)
-    except CaptureError as exc:
-        console.print(f"[red]error:[/red] {escape(str(exc))}")
-        return 2
-    return 0 if reports or args.episodes == 0 else 1
+    def __post_init__(self) -> None:
+        if self.episodes < 0:
+            raise ValueError(f"--episodes must be 0 (until Ctrl-C) or more, got {self.episodes}")
 
 
 @contextlib.contextmanager
@@ -158,20 +132,17 @@ def _make_policy(kind: str, env: Any, agent: Any, seed: int = 0
     return lambda obs: np.zeros(3, np.float32)
 
 
-def play_screen(game: str | GameProfile = "pixeldrive", *, checkpoint: str | None = None,
-                policy: str | None = None, headless: bool = False, episodes: int = 1,
-                actuator: str | None = None, device: str = "cpu",
-                control_hz: float | None = None, max_steps: int | None = None,
-                title: str | None = None, track_seed: int | str | None = None,
-                torch_threads: int | None = 1,
+def play_screen(options: ScreenPlayOptions,
                 log: Callable[[str], Any] = print) -> list[EpisodeReport]:
-    """Drive `game` with a policy for `episodes` episodes (0: until Ctrl-C).
+    """Drive `options.game` with a policy for `options.episodes` episodes (0: until Ctrl-C).
 
     Every episode's report is logged and returned; Ctrl-C ends the run after putting the
     actuator in neutral, returning the episodes completed so far.
     """
-    profile = game if isinstance(game, GameProfile) else load_profile(game)
-    kind = policy or ("checkpoint" if checkpoint else "random")
+    o = options
+    checkpoint, headless, actuator, track_seed = o.checkpoint, o.headless, o.actuator, o.track_seed
+    profile = o.game if isinstance(o.game, GameProfile) else load_profile(o.game)
+    kind = o.policy or ("checkpoint" if checkpoint else "random")
     if kind == "checkpoint" and not checkpoint:
         raise ValueError("--policy checkpoint needs --checkpoint PATH (or `pretrained`)")
     if kind != "checkpoint" and checkpoint:
@@ -187,22 +158,23 @@ def play_screen(game: str | GameProfile = "pixeldrive", *, checkpoint: str | Non
 
         from .policy import load_agent
 
-        if torch_threads:
-            torch.set_num_threads(torch_threads)
-        cfg, agent, path = load_agent(str(checkpoint), device)
+        if o.torch_threads:
+            torch.set_num_threads(o.torch_threads)
+        cfg, agent, path = load_agent(str(checkpoint), o.device)
         if cfg.env.obs_type != "pixels":
             raise ValueError(f"checkpoint {path} observes the sim's state vector; only a pixel "
                              f"agent can drive from the screen")
         size, stack = cfg.env.size, cfg.env.stack
         discrete = cfg.env.discrete if cfg.discrete else None
         log(f"agent: {cfg.algorithm} from {path}")
-    window_title = title or profile.window
+    window_title = o.title or profile.window
     with game_session(profile, headless, window_title or "", track_seed) as display:
         from .envs.screen import ScreenEnv
         from .envs.wrappers import DiscretizeControls
 
-        screen = ScreenEnv(profile, title=title, display=display, actuator=actuator,
-                           control_hz=control_hz, max_steps=max_steps, size=size, stack=stack)
+        screen = ScreenEnv(profile, title=o.title, display=display, actuator=actuator,
+                           control_hz=o.control_hz, max_steps=o.max_steps, size=size,
+                           stack=stack)
         env: Any = screen
         if discrete is not None:
             env = DiscretizeControls(screen, discrete.steer, discrete.accel, discrete.brake)
@@ -212,7 +184,7 @@ def play_screen(game: str | GameProfile = "pixeldrive", *, checkpoint: str | Non
                 f"{screen.actuator!r} at {1 / screen.period:g} Hz; Ctrl-C stops")
             if kind == "keyboard-passthrough":
                 log("drive with the keyboard in the game window; the loop only watches")
-            return _run(env, screen, act, episodes, log)
+            return _run(env, screen, act, o.episodes, log)
         finally:
             env.close()
 

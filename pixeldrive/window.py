@@ -270,7 +270,7 @@ def read_truth(path: str | os.PathLike, event: str | None = "tick") -> list[dict
 
 def window_command(args: Sequence[str] = ()) -> list[str]:
     """The argv that runs `pixeldrive window ARGS` with this interpreter."""
-    return [sys.executable, "-m", "pixeldrive.window", *args]
+    return [sys.executable, "-m", "pixeldrive.cli", "window", *args]
 
 
 def launch_window(args: Sequence[str], title: str, display: str | None = None,
@@ -321,9 +321,3 @@ def stop_process(proc: subprocess.Popen, timeout: float = 5.0) -> None:
     for stream in (proc.stdin, proc.stdout, proc.stderr):
         if stream is not None:
             stream.close()
-
-
-if __name__ == "__main__":
-    from .cli import main
-
-    sys.exit(main(["window", *sys.argv[1:]]))

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import sys
 
 from rich.markup import escape
 
@@ -17,7 +16,7 @@ from pixeldrive.capture import CaptureError
 from .. import __version__
 from .common import console
 
-COMMANDS = ["sim", "train", "data", "screen"]
+COMMANDS = ["sim", "train", "play", "data", "window"]
 
 EPILOG = """\
 first steps:
@@ -57,7 +56,3 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError, RuntimeError, ImportError, CaptureError) as exc:
         console.print("[red]error:[/red]", escape(str(exc)))
         return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,4 +1,4 @@
-"""`pixeldrive train | eval | play | report`: learning from the sim and using what was learned."""
+"""`pixeldrive train | eval | export | report`: learning from the sim and using what was learned."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import json
 import time
 from pathlib import Path
 
-from .common import HelpFormatter, console, set_threads, threads_arg, track_arg
+from .common import HelpFormatter, console, set_threads, threads_arg
 
 
 def _overrides(args: argparse.Namespace) -> dict:
@@ -75,28 +75,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--out", metavar="FILE", help="also write the JSON object (per-episode rows "
                    "included) to FILE, atomically")
     e.set_defaults(func=run_eval)
-
-    pl = sub.add_parser(
-        "play", help="watch a saved agent drive the sim, or any game on the screen",
-        description="Run a checkpoint greedily in the sim and print per-episode stats; "
-        "--video writes a video of the drive. With --source screen the agent drives a game window "
-        "instead (see the screen options below and docs/screen.md).",
-        formatter_class=HelpFormatter)
-    pl.add_argument("--source", default="sim", choices=("sim", "screen"))
-    pl.add_argument("--checkpoint", help="checkpoint folder, run folder, RUN/best, or "
-                    "`pretrained` (required for --source sim)")
-    pl.add_argument("--episodes", type=int, default=1,
-                    help="episodes to drive (--source screen: 0 runs until Ctrl-C)")
-    pl.add_argument("--track-seed", type=track_arg, default=1000,
-                    help="a seed, a named track (oval), or either with m before it for its mirror "
-                         "image (m1005: right-hand corners)")
-    pl.add_argument("--video", metavar="PATH", help="write the drive, in the sim's color "
-                    "view, to this MP4 (--source sim)")
-    pl.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda")
-    from ..play_screen import add_screen_arguments
-
-    add_screen_arguments(pl)
-    pl.set_defaults(func=run_play)
 
     x = sub.add_parser(
         "export", help="write a checkpoint's policy network alone, for play and eval",
@@ -329,42 +307,6 @@ def run_export(args: argparse.Namespace) -> int:
     size = sum(f.stat().st_size for f in ckpt.iterdir())
     console.print(f"policy written to {ckpt} ({size / 2**20:.1f} MiB); try: pixeldrive eval "
                   f"--checkpoint {args.out}")
-    return 0
-
-
-def run_play(args: argparse.Namespace) -> int:
-    if args.source == "screen":
-        from ..play_screen import run_play_screen
-
-        return run_play_screen(args)
-    if args.checkpoint is None:
-        raise ValueError("--checkpoint is required with --source sim")
-    if args.episodes < 1:
-        raise ValueError(f"--episodes must be at least 1 with --source sim, got {args.episodes} "
-                         "(0, until Ctrl-C, is for --source screen)")
-    from ..drive import VideoWriter, run_episodes
-    from ..envs.factory import make_env
-    from ..policy import load_agent
-
-    set_threads(args.torch_threads)
-    cfg, agent, ckpt = load_agent(args.checkpoint, args.device)
-    env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True,
-                   track_seeds=[args.track_seed],
-                   render_mode="rgb_array" if args.video else None)
-    writer = None
-    if args.video:
-        size = env.unwrapped.render_size
-        writer = VideoWriter(args.video, env.metadata.get("render_fps", 10), size)
-    try:
-        for st in run_episodes(env, lambda obs: agent.act(obs, explore=False),
-                               args.episodes, seed=0, video=writer):
-            lap = f"{st.lap_time:.1f} s" if st.lap_time is not None else "—"
-            console.print(f"episode {st.episode}: track {st.track_seed}  lap {lap}  progress "
-                          f"{st.laps_done:.2f} laps  mean speed {st.mean_speed * 3.6:.0f} km/h  "
-                          f"end: {st.termination}")
-    finally:
-        if writer:
-            writer.close()
     return 0
 
 

@@ -13,20 +13,14 @@ import numpy as np
 import pytest
 from screen_testlib import REPO_ROOT, XConnection
 
-from pixeldrive.cli import build_parser
-from pixeldrive.play_screen import add_screen_arguments, play_screen, run_play_screen
+from pixeldrive.cli import build_parser, main
+from pixeldrive.cli.play import run_play_screen
+from pixeldrive.play_screen import ScreenPlayOptions, play_screen
 
 
-def play_parser() -> argparse.ArgumentParser:
-    """`play`'s own options plus the screen ones, as the play command combines them."""
-    p = argparse.ArgumentParser()
-    p.add_argument("--source", default="screen")
-    p.add_argument("--checkpoint")
-    p.add_argument("--episodes", type=int, default=1)
-    p.add_argument("--video")
-    p.add_argument("--device", default="cpu")
-    add_screen_arguments(p)
-    return p
+def play_args(*argv: str) -> argparse.Namespace:
+    """`pixeldrive play --source screen ARGV`, parsed."""
+    return build_parser().parse_args(["play", "--source", "screen", *argv])
 
 
 def test_headless_run_starts_its_own_display_and_window() -> None:
@@ -34,8 +28,9 @@ def test_headless_run_starts_its_own_display_and_window() -> None:
     lines: list[str] = []
     # 10 Hz leaves each step 100 ms, so the check holds on a loaded 2-core machine too; the
     # 20 Hz figures are screen_latency.py's
-    reports = play_screen("pixeldrive", headless=True, episodes=2, max_steps=15, control_hz=10,
-                          track_seed="circle", log=lines.append)
+    options = ScreenPlayOptions("pixeldrive", headless=True, episodes=2, max_steps=15,
+                                control_hz=10, track_seed="circle")
+    reports = play_screen(options, log=lines.append)
     assert [r.steps for r in reports] == [15, 15]
     assert all(r.termination == "time_limit" and r.overruns == 0 for r in reports), reports
     assert all(r.mean_hz == pytest.approx(10, rel=0.1) for r in reports), reports
@@ -58,8 +53,9 @@ def test_a_sim_checkpoint_drives_the_screen_unchanged(sim_window, tmp_path) -> N
     ckpt = save_checkpoint(tmp_path / "checkpoints", "step-0", agent.modules(),
                            agent.optimizers(), meta)
     lines: list[str] = []
-    reports = play_screen("pixeldrive", checkpoint=str(ckpt), title=sim_window.title,
-                          episodes=1, max_steps=6, log=lines.append)
+    options = ScreenPlayOptions("pixeldrive", checkpoint=str(ckpt), title=sim_window.title,
+                                episodes=1, max_steps=6)
+    reports = play_screen(options, log=lines.append)
     assert reports[0].steps == 6 and reports[0].termination == "time_limit"
     assert lines[0] == f"agent: d3qn from {ckpt}"
 
@@ -71,7 +67,8 @@ def test_ctrl_c_stops_with_every_key_released(sim_window) -> None:
         import pixeldrive.play_screen as ps
         # full throttle, so a key is certainly down when Ctrl-C comes
         ps._make_policy = lambda *a, **k: (lambda obs: np.array([0.0, 1.0, 0.0], np.float32))
-        ps.play_screen("pixeldrive", title=sys.argv[1], episodes=0, max_steps=100000)
+        ps.play_screen(ps.ScreenPlayOptions("pixeldrive", title=sys.argv[1], episodes=0,
+                                            max_steps=100000))
     """)
     resets = sim_window.last()["resets"]
     proc = subprocess.Popen([sys.executable, "-c", script, sim_window.title], cwd=REPO_ROOT,
@@ -95,19 +92,19 @@ def test_ctrl_c_stops_with_every_key_released(sim_window) -> None:
 
 
 def test_command_errors_are_clear(sim_window, capsys) -> None:
-    parser = play_parser()
-    args = parser.parse_args(["--title", "no such game"])
-    assert run_play_screen(args) == 2
+    assert main(["play", "--source", "screen", "--title", "no such game"]) == 2
     err = capsys.readouterr().err
     assert "'no such game'" in err and sim_window.title in err
     with pytest.raises(ValueError, match="cannot run --headless"):
-        run_play_screen(parser.parse_args(["--policy", "keyboard-passthrough", "--headless"]))
+        run_play_screen(play_args("--policy", "keyboard-passthrough", "--headless"))
     with pytest.raises(ValueError, match="needs --checkpoint"):
-        run_play_screen(parser.parse_args(["--policy", "checkpoint"]))
+        run_play_screen(play_args("--policy", "checkpoint"))
     with pytest.raises(ValueError, match="no `launch` section"):
-        run_play_screen(parser.parse_args(["--game", "torcs", "--headless"]))
+        run_play_screen(play_args("--game", "torcs", "--headless"))
     with pytest.raises(ValueError, match="--video records the sim"):
-        run_play_screen(parser.parse_args(["--video", "out.mp4"]))
+        run_play_screen(play_args("--video", "out.mp4"))
+    with pytest.raises(ValueError, match="--episodes must be 0"):
+        run_play_screen(play_args("--episodes", "-1"))
 
 
 def test_window_command_is_registered() -> None:
