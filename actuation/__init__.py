@@ -23,7 +23,7 @@ from .safety import release_all
 from .uinput import UInputGamepad
 from .vgamepad_backend import VGamepad
 from .vjoy import VJoy
-from .xtest import XTestKeyboard
+from .xtest import KeyTap, XTestKeyboard, XTestKeys
 
 BACKENDS: dict[str, Callable[..., Actuator]] = {
     "xtest": XTestKeyboard,
@@ -61,6 +61,7 @@ __all__ = [
     "DeviceUnavailableError",
     "DutyCycleScheduler",
     "KeyBindings",
+    "KeyTap",
     "NullActuator",
     "Record",
     "RecordingActuator",
@@ -68,6 +69,7 @@ __all__ = [
     "VGamepad",
     "VJoy",
     "XTestKeyboard",
+    "XTestKeys",
     "make_actuator",
     "release_all",
 ]

@@ -1,4 +1,8 @@
-"""Keyboard actuator for X11 games: XTest fake key presses, duty-cycled for analog values."""
+"""XTest key presses on an X display: the driving keyboard, and single keys for menus and resets.
+
+`XTestKeys` is the one X client that fakes key events; `XTestKeyboard` (the actuator, analog
+values as key duty cycles) and a game's reset sequence (`XTestKeys.tap`) both press through it.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +10,8 @@ import logging
 import os
 import threading
 import time
-from typing import Any
+from collections.abc import Iterable
+from typing import Any, Protocol
 
 from ._deps import require
 from .base import DEFAULT_MAX_STEER_RATE, Actuator, Clock
@@ -20,12 +25,101 @@ DEFAULT_TICK = 0.005
 _ACK_TIMEOUT = 2.0
 
 
-def _xlib() -> Any:
-    require("Xlib", extra="x11", backend="XTestKeyboard", package="python-xlib")
-    from Xlib import XK, X, display
-    from Xlib.ext import xtest
+class KeyTap(Protocol):
+    """One key of a sequence: held `hold` seconds, then `after` seconds before the next."""
 
-    return X, XK, display, xtest
+    key: str
+    hold: float
+    after: float
+
+
+class XTestKeys:
+    """A connection to one X display that presses and releases keys through XTest.
+
+    ``display`` is an X display name such as ``":99"``; ``None`` means ``$DISPLAY``. A named
+    display is used even when ``$DISPLAY`` points elsewhere. ``backend`` names what needs the
+    keys in the error raised when python-xlib is missing. python-xlib connections are not
+    thread-safe: one thread at a time uses an instance.
+    """
+
+    def __init__(self, display: str | None = None, *, backend: str = "XTest keys") -> None:
+        require("Xlib", extra="x11", backend=backend, package="python-xlib")
+        from Xlib import XK, X
+        from Xlib import display as xdisplay
+        from Xlib.ext import xtest
+
+        self._X, self._XK, self._xtest = X, XK, xtest
+        self.display_name = display if display is not None else os.environ.get("DISPLAY")
+        if not self.display_name:
+            raise DeviceUnavailableError(
+                "no X display given and DISPLAY is not set; start one (e.g. `Xvfb :99 &`) "
+                "and pass display=':99', or set DISPLAY"
+            )
+        try:
+            self._display: Any = xdisplay.Display(self.display_name)
+        except Exception as exc:
+            raise DeviceUnavailableError(
+                f"cannot open X display {self.display_name!r} ({exc}); start it (e.g. "
+                f"`Xvfb {self.display_name} &`) or pass the display the game runs on, "
+                "or set DISPLAY"
+            ) from exc
+        if self._display.query_extension("XTEST") is None:
+            self.close()
+            raise DeviceUnavailableError(f"X display {self.display_name!r} has no XTEST extension")
+
+    def keycode(self, name: str) -> int:
+        """The keycode of the X keysym called ``name`` (``xev`` shows any key's name)."""
+        keysym = self._XK.string_to_keysym(name)
+        if keysym == 0:
+            raise ValueError(
+                f"unknown key name {name!r}; use an X keysym name such as 'Left', 'Up', 'a', "
+                "'space', 'Escape', 'Return' or 'F2'"
+            )
+        code = self._display.keysym_to_keycode(keysym)
+        if code == 0:
+            raise ValueError(
+                f"key {name!r} has no keycode in the keyboard map of display "
+                f"{self.display_name!r}"
+            )
+        return int(code)
+
+    def down(self, code: int) -> None:
+        """Queue a key press; ``sync`` sends it."""
+        self._xtest.fake_input(self._display, self._X.KeyPress, code)
+
+    def up(self, code: int) -> None:
+        """Queue a key release; ``sync`` sends it."""
+        self._xtest.fake_input(self._display, self._X.KeyRelease, code)
+
+    def sync(self) -> None:
+        """A round trip: returns once the server has processed every queued event."""
+        self._display.sync()
+
+    def tap(self, keys: Iterable[KeyTap]) -> None:
+        """Press each key for its ``hold``, then wait its ``after``; never leaves one down."""
+        for item in keys:
+            code = self.keycode(item.key)
+            self.down(code)
+            self.sync()
+            try:
+                time.sleep(item.hold)
+            finally:
+                self.up(code)
+                self.sync()
+            time.sleep(item.after)
+
+    def focus(self, window_id: int) -> None:
+        """Give ``window_id`` the keyboard focus, where XTest keys go (a window manager may
+        still move it later)."""
+        window = self._display.create_resource_object("window", int(window_id))
+        window.set_input_focus(self._X.RevertToParent, self._X.CurrentTime)
+        self._display.sync()
+
+    def close(self) -> None:
+        """Close the connection; safe to call twice."""
+        display, self._display = self._display, None
+        if display is not None:
+            display.close()
 
 
 class XTestKeyboard(Actuator):
@@ -58,7 +152,7 @@ class XTestKeyboard(Actuator):
         self.scheduler = DutyCycleScheduler(self.bindings, period)
         self.tick = float(tick)
         self.display_name = display if display is not None else os.environ.get("DISPLAY")
-        self._display: Any = None
+        self._keys: XTestKeys | None = None
         self._keycodes: dict[str, int] = {}
         self._down: set[int] = set()
         self._cond = threading.Condition(threading.RLock())
@@ -79,49 +173,16 @@ class XTestKeyboard(Actuator):
     # -- Actuator hooks ------------------------------------------------------
 
     def _open(self) -> None:
-        X, XK, display_mod, xtest = _xlib()
-        self._X, self._xtest = X, xtest
-        keysyms = {}
-        for name in self.bindings.keys():
-            keysym = XK.string_to_keysym(name)
-            if keysym == 0:
-                raise ValueError(
-                    f"unknown key name {name!r}; use an X keysym name such as "
-                    "'Left', 'Up', 'a' or 'space'"
-                )
-            keysyms[name] = keysym
-        if not self.display_name:
-            raise DeviceUnavailableError(
-                "no X display given and DISPLAY is not set; start one (e.g. `Xvfb :99 &`) "
-                "and pass display=':99', or set DISPLAY"
-            )
+        keys = XTestKeys(self.display_name, backend="XTestKeyboard")
         try:
-            self._display = display_mod.Display(self.display_name)
-        except Exception as exc:
-            raise DeviceUnavailableError(
-                f"cannot open X display {self.display_name!r} ({exc}); start it (e.g. "
-                f"`Xvfb {self.display_name} &`) or pass the display the game runs on, "
-                "or set DISPLAY"
-            ) from exc
-        try:
-            if self._display.query_extension("XTEST") is None:
-                raise DeviceUnavailableError(
-                    f"X display {self.display_name!r} has no XTEST extension"
-                )
-            for name, keysym in keysyms.items():
-                code = self._display.keysym_to_keycode(keysym)
-                if code == 0:
-                    raise ValueError(
-                        f"key {name!r} has no keycode in the keyboard map of display "
-                        f"{self.display_name!r}"
-                    )
-                self._keycodes[name] = code
+            self._keycodes = {name: keys.keycode(name) for name in self.bindings.keys()}
+            self._keys = keys
             self._thread = threading.Thread(
                 target=self._run, name=f"xtest-keys{self.display_name}", daemon=True
             )
             self._thread.start()
         except BaseException:
-            self._display.close()
+            keys.close()
             raise
 
     def _apply(self, controls: Controls) -> None:
@@ -156,7 +217,7 @@ class XTestKeyboard(Actuator):
         try:
             self._release_keys()
         finally:
-            self._display.close()
+            self._keys.close()
 
     # -- worker thread -------------------------------------------------------
 
@@ -191,13 +252,13 @@ class XTestKeyboard(Actuator):
         # Releases first, so left and right are never down together even
         # for the instant between two fake events.
         for code in sorted(self._down - wanted):
-            self._xtest.fake_input(self._display, self._X.KeyRelease, code)
+            self._keys.up(code)
             self._down.discard(code)
         for code in sorted(wanted - self._down):
-            self._xtest.fake_input(self._display, self._X.KeyPress, code)
+            self._keys.down(code)
             self._down.add(code)
         # A round trip, so the server has processed the events when send() returns.
-        self._display.sync()
+        self._keys.sync()
 
     def _release_keys(self) -> None:
         if self._down:

@@ -8,7 +8,6 @@ names the file, the field and the reason (a `ConfigError`, like training configs
 
 from __future__ import annotations
 
-import time
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
@@ -196,57 +195,3 @@ def load_profile(name_or_path: str | Path) -> GameProfile:
     except yaml.YAMLError as exc:
         raise ConfigError(str(path), "(syntax)", f"not valid YAML: {exc}") from None
     return validate_profile(data, str(path))
-
-
-class KeyTapper:
-    """Presses single keys through XTest, for a profile's reset sequence (menus, restarts),
-    and hands the keyboard focus to the game's window.
-
-    Separate from the driving actuator on purpose: reset keys are not Controls, and a gamepad
-    actuator still needs Esc and Return for a game's menus.
-    """
-
-    def __init__(self, display: str | None = None) -> None:
-        from pixeldrive.actuation._deps import require
-
-        require("Xlib", extra="x11", backend="the reset key sequence", package="python-xlib")
-        from Xlib import XK, X
-        from Xlib import display as xdisplay
-        from Xlib.ext import xtest
-
-        from pixeldrive.capture import require_display
-
-        self._X, self._XK, self._xtest = X, XK, xtest
-        self._display = xdisplay.Display(require_display(display))
-
-    def keycode(self, name: str) -> int:
-        keysym = self._XK.string_to_keysym(name)
-        code = self._display.keysym_to_keycode(keysym) if keysym else 0
-        if not code:
-            raise ValueError(f"reset key {name!r} is not a key on this display; use an X keysym "
-                             f"name such as Escape, Return, F2 or r")
-        return int(code)
-
-    def focus(self, window_id: int) -> None:
-        """Give `window_id` the keyboard focus (a window manager may still move it later)."""
-        window = self._display.create_resource_object("window", int(window_id))
-        window.set_input_focus(self._X.RevertToParent, self._X.CurrentTime)
-        self._display.sync()
-
-    def press(self, keys: list[KeyPress]) -> None:
-        """Press each key for its `hold`, then wait its `after`; never leaves one down."""
-        for item in keys:
-            code = self.keycode(item.key)
-            self._xtest.fake_input(self._display, self._X.KeyPress, code)
-            self._display.sync()
-            try:
-                time.sleep(item.hold)
-            finally:
-                self._xtest.fake_input(self._display, self._X.KeyRelease, code)
-                self._display.sync()
-            time.sleep(item.after)
-
-    def close(self) -> None:
-        display, self._display = self._display, None
-        if display is not None:
-            display.close()

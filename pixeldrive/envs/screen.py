@@ -21,17 +21,20 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import cv2
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..games import GameProfile, KeyTapper, RewardConfig, load_profile
+from ..games import GameProfile, RewardConfig, load_profile
 from .preprocess import preprocess_frame
 from .race import ACTION_HIGH, ACTION_LOW, validate_action
 from .stack import FrameStacker
+
+if TYPE_CHECKING:
+    from pixeldrive.actuation import XTestKeys
 
 _RATE_WINDOW = 50  # steps in the achieved-rate estimate
 _STUCK_SIZE = 64  # side of the gray thumbnail the stuck detector compares
@@ -177,7 +180,7 @@ class ScreenEnv(gym.Env):
         self._stacker = FrameStacker(stack, size, size)
         self.capture: Any = None
         self.actuator: Any = None
-        self._tapper: KeyTapper | None = None
+        self._keys: XTestKeys | None = None  # focus and reset keys, opened when first needed
         self._owns_actuator = False
         self._closed = False
         self._frame: Any = None
@@ -244,10 +247,10 @@ class ScreenEnv(gym.Env):
             self._window_lost = False
         window = self.capture.window
         if self.profile.focus and window is not None:
-            self._keys().focus(window.id)
+            self._reset_keys().focus(window.id)
         keys = self.profile.reset.keys
         if self.reset_keys and keys:
-            self._keys().press(keys)
+            self._reset_keys().tap(keys)
             time.sleep(self.profile.reset.settle)
         if hasattr(self._reward, "reset"):
             self._reward.reset()
@@ -314,12 +317,12 @@ class ScreenEnv(gym.Env):
         return self._frame.image
 
     def close(self) -> None:
-        """Neutral first, then release the actuator, the key tapper and the capture."""
+        """Neutral first, then release the actuator, the reset keys and the capture."""
         if self._closed:
             return
         self._closed = True
         errors: list[BaseException] = []
-        for release in (self._release_actuator, self._tapper, self.capture):
+        for release in (self._release_actuator, self._keys, self.capture):
             try:
                 if callable(release):
                     release()
@@ -340,10 +343,12 @@ class ScreenEnv(gym.Env):
         else:
             actuator.neutral()
 
-    def _keys(self) -> KeyTapper:
-        if self._tapper is None:
-            self._tapper = KeyTapper(self.display)
-        return self._tapper
+    def _reset_keys(self) -> XTestKeys:
+        if self._keys is None:
+            from pixeldrive.actuation import XTestKeys
+
+            self._keys = XTestKeys(self.display, backend="the reset key sequence")
+        return self._keys
 
     def _check_open(self) -> None:
         if self._closed:

@@ -15,6 +15,7 @@ from pixeldrive.actuation import (
     DeviceUnavailableError,
     KeyBindings,
     XTestKeyboard,
+    XTestKeys,
     make_actuator,
 )
 from Xlib import XK, display
@@ -141,6 +142,28 @@ def test_custom_bindings_press_those_keys(xvfb_display, observer) -> None:
 def test_unknown_key_name_is_rejected(xvfb_display) -> None:
     with pytest.raises(ValueError, match="NoSuchKey"):
         XTestKeyboard(xvfb_display, KeyBindings(accel="NoSuchKey"))
+
+
+def test_key_taps_hold_each_key_in_turn_and_leave_none_down(
+    xvfb_display, observer, monkeypatch
+) -> None:
+    import types
+
+    from pixeldrive.actuation import xtest
+
+    held: list[tuple[float, set[str]]] = []  # (seconds slept, keys down meanwhile)
+    monkeypatch.setattr(xtest, "time", types.SimpleNamespace(
+        sleep=lambda s: held.append((s, observer.down()))))
+    tap = types.SimpleNamespace
+    keys = XTestKeys(xvfb_display)
+    try:
+        keys.tap([tap(key="Up", hold=0.2, after=0.5), tap(key="Left", hold=0.1, after=0.0)])
+        assert held == [(0.2, {"Up"}), (0.5, set()), (0.1, {"Left"}), (0.0, set())]
+        with pytest.raises(ValueError, match="unknown key name 'NoSuchKey'"):
+            keys.tap([tap(key="NoSuchKey", hold=0.1, after=0.0)])
+    finally:
+        keys.close()
+    assert not observer.any_key_down()
 
 
 def test_unreachable_display_names_it_and_the_fix() -> None:
