@@ -6,9 +6,6 @@ Platform libraries are imported only when their backend is created.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
-
 from .base import DEFAULT_MAX_STEER_RATE, Actuator
 from .controls import Controls, ControlsLike
 from .errors import (
@@ -19,35 +16,12 @@ from .errors import (
 )
 from .keyduty import DutyCycleScheduler, KeyBindings
 from .recording import NullActuator, Record, RecordingActuator
+from .registry import BACKENDS, PROFILE_ACTUATORS, make_actuator
 from .safety import release_all
 from .uinput import UInputGamepad
 from .vgamepad_backend import VGamepad
 from .vjoy import VJoy
 from .xtest import KeyTap, XTestKeyboard, XTestKeys
-
-BACKENDS: dict[str, Callable[..., Actuator]] = {
-    "xtest": XTestKeyboard,
-    "uinput": UInputGamepad,
-    "vjoy": VJoy,
-    "vgamepad": VGamepad,
-    "recording": RecordingActuator,
-    "null": NullActuator,
-}
-
-
-def make_actuator(name: str, /, **kwargs: Any) -> Actuator:
-    """Create the backend called ``name`` (one of ``BACKENDS``) with ``kwargs``.
-
-    ``name`` is positional-only, so a backend's own ``name=`` (the uinput device name) passes
-    through: ``make_actuator("uinput", name="my pad")``.
-    """
-    key = name.strip().lower() if isinstance(name, str) else name
-    try:
-        factory = BACKENDS[key]
-    except (KeyError, TypeError):
-        raise ValueError(f"unknown actuator {name!r}; valid names: {', '.join(BACKENDS)}") from None
-    return factory(**kwargs)
-
 
 __all__ = [
     "BACKENDS",
@@ -63,6 +37,7 @@ __all__ = [
     "KeyBindings",
     "KeyTap",
     "NullActuator",
+    "PROFILE_ACTUATORS",
     "Record",
     "RecordingActuator",
     "UInputGamepad",

@@ -15,10 +15,11 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from pixeldrive.actuation import PROFILE_ACTUATORS
+
 from .validation import ConfigError, validate_model
 
 GAMES_PACKAGE_DIR = "games"
-BUILTIN_GAME = "pixeldrive"
 
 
 class _Strict(BaseModel):
@@ -108,7 +109,7 @@ class GameProfile(_Strict):
     match: Literal["substring", "exact", "regex"] = "substring"
     region: str | None = None  # or a fixed screen region "x,y,w,h" / "monitor:N"
     crop: str | None = None  # "x,y,w,h" inside the window's client area (leave out a HUD)
-    actuator: Literal["xtest", "uinput", "vjoy", "vgamepad", "null"] = "xtest"
+    actuator: Literal[PROFILE_ACTUATORS] = "xtest"
     keys: KeysConfig = Field(default_factory=KeysConfig)
     gamepad: GamepadConfig = Field(default_factory=GamepadConfig)
     max_steer_rate: float | None = Field(8.0, gt=0.0)  # steer units per second; null: no limit

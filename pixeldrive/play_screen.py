@@ -23,7 +23,6 @@ from .games import GameProfile, load_profile
 
 Policy = Literal["checkpoint", "random", "keyboard-passthrough"]
 POLICIES: tuple[str, ...] = get_args(Policy)
-ACTUATORS = ("xtest", "uinput", "vjoy", "vgamepad", "null")
 _STATUS_EVERY = 2.0  # seconds between status lines
 
 

@@ -8,7 +8,9 @@ from .common import HelpFormatter, console, set_threads, threads_arg, track_arg
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    from ..play_screen import ACTUATORS, POLICIES
+    from pixeldrive.actuation import PROFILE_ACTUATORS
+
+    from ..play_screen import POLICIES
 
     pl = sub.add_parser(
         "play", help="watch a saved agent drive the sim, or any game on the screen",
@@ -41,7 +43,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--headless", action="store_true",
                    help="run on a private virtual display (Xvfb) and start the game there "
                    "when its profile can (the built-in window can)")
-    g.add_argument("--actuator", choices=ACTUATORS, default=None,
+    g.add_argument("--actuator", choices=PROFILE_ACTUATORS, default=None,
                    help="override the profile's actuator (xtest keyboard, uinput/vjoy/vgamepad "
                    "virtual pads, null sends nothing)")
     g.add_argument("--title", help="capture this window title instead of the profile's")

@@ -18,17 +18,15 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any
 
-import cv2
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..games import GameProfile, RewardConfig, load_profile
+from ..games import GameProfile, load_profile
+from ..reward.sources import RewardLike, RewardSignal, make_reward_source
 from .preprocess import preprocess_frame
 from .race import ACTION_HIGH, ACTION_LOW, validate_action
 from .stack import FrameStacker
@@ -37,100 +35,6 @@ if TYPE_CHECKING:
     from pixeldrive.actuation import XTestKeys
 
 _RATE_WINDOW = 50  # steps in the achieved-rate estimate
-_STUCK_SIZE = 64  # side of the gray thumbnail the stuck detector compares
-
-
-@dataclass(frozen=True)
-class RewardSignal:
-    """What a reward source says about one frame."""
-
-    reward: float
-    terminated: bool = False
-    reason: str | None = None
-    info: dict[str, Any] = field(default_factory=dict)
-
-
-@runtime_checkable
-class RewardSource(Protocol):
-    """Scores captured frames: `reset()` at each episode, then one call per frame.
-
-    The frame of `reset()` is scored too, and its answer ignored, so that a source comparing
-    consecutive frames (speed from motion, a still picture) has a first one.
-    """
-
-    def reset(self) -> None: ...
-
-    def __call__(self, frame: np.ndarray) -> RewardSignal | float: ...
-
-
-RewardLike = RewardSource | Callable[[np.ndarray], "RewardSignal | float"]
-
-
-class ConstantReward:
-    """`value` per step; the episode ends once the picture barely changes for `stuck_steps`.
-
-    A car that is stopped, crashed into a wall or sitting in a menu shows the same picture
-    frame after frame; the mean absolute gray change of a small thumbnail under `threshold`
-    is that, in any game, without knowing anything about it.
-    """
-
-    def __init__(self, value: float = 0.0, stuck_steps: int = 50, threshold: float = 0.5) -> None:
-        if stuck_steps < 1:
-            raise ValueError(f"stuck_steps must be at least 1, got {stuck_steps}")
-        self.value, self.stuck_steps, self.threshold = float(value), stuck_steps, threshold
-        self.reset()
-
-    def reset(self) -> None:
-        self._previous: np.ndarray | None = None
-        self.still_steps = 0
-
-    def __call__(self, frame: np.ndarray) -> RewardSignal:
-        small = cv2.resize(preprocess_frame(frame, _STUCK_SIZE * 2), (_STUCK_SIZE, _STUCK_SIZE),
-                           interpolation=cv2.INTER_AREA).astype(np.int16)
-        change = float("inf") if self._previous is None else float(
-            np.abs(small - self._previous).mean())
-        self._previous = small
-        self.still_steps = self.still_steps + 1 if change < self.threshold else 0
-        stuck = self.still_steps >= self.stuck_steps
-        return RewardSignal(self.value, stuck, "stuck" if stuck else None,
-                            {"picture_change": change, "still_steps": self.still_steps})
-
-
-class EstimatorReward:
-    """`pixeldrive.reward.RewardEstimator` as a reward source: its reward, off-road, stuck."""
-
-    def __init__(self, cfg: RewardConfig) -> None:
-        try:
-            from ..reward import RewardEstimator  # type: ignore[attr-defined]
-        except ImportError as exc:
-            raise ValueError(f"reward.source 'estimator' needs pixeldrive.reward."
-                             f"RewardEstimator, which this installation cannot import ({exc}); "
-                             f"use reward.source: constant") from None
-        self.cfg = cfg
-        self.estimator = RewardEstimator(**cfg.options)
-        self._offroad = 0
-
-    def reset(self) -> None:
-        self.estimator.reset()
-        self._offroad = 0
-
-    def __call__(self, frame: np.ndarray) -> RewardSignal:
-        est = self.estimator.update(frame)
-        info = {k: getattr(est, k) for k in ("speed", "track_pos", "angle", "confidence",
-                                             "off_road", "stuck") if hasattr(est, k)}
-        self._offroad = self._offroad + 1 if getattr(est, "off_road", False) else 0
-        if self._offroad > self.cfg.offroad_grace:
-            return RewardSignal(-self.cfg.offroad_penalty, True, "off_track", info)
-        if getattr(est, "stuck", False):
-            return RewardSignal(float(est.reward), True, "stuck", info)
-        return RewardSignal(float(est.reward), False, None, info)
-
-
-def make_reward_source(cfg: RewardConfig) -> RewardSource:
-    """The reward source a profile's `reward` section names."""
-    if cfg.source == "estimator":
-        return EstimatorReward(cfg)
-    return ConstantReward(cfg.value, cfg.stuck_steps, cfg.stuck_threshold)
 
 
 class ScreenEnv(gym.Env):
@@ -142,8 +46,8 @@ class ScreenEnv(gym.Env):
         display: X display name; default `$DISPLAY`.
         actuator: a backend name to use instead of the profile's, or an open `Actuator`
             (which `close()` puts in neutral but leaves open).
-        reward: a `RewardSource` or any callable frame -> reward or `RewardSignal`; default
-            the profile's reward section.
+        reward: a `pixeldrive.reward.RewardSource` or any callable frame -> reward or
+            `RewardSignal`; default the profile's reward section (`make_reward_source`).
         control_hz, max_steps: override the profile's control rate and episode length.
         size, stack: observation frames, as in Race-v0 (128 and 4).
         overrun_tolerance: lateness, in periods, a step absorbs before it counts as an overrun.
@@ -213,16 +117,13 @@ class ScreenEnv(gym.Env):
             raise WindowNotFoundError(f"{exc}{hint}") from None
 
     def _open_actuator(self, actuator: Any) -> None:
-        from pixeldrive.actuation import BACKENDS, Actuator
+        from pixeldrive.actuation import Actuator, make_actuator
 
         if isinstance(actuator, Actuator):
             self.actuator = actuator
             return
         name = actuator or self.profile.actuator
-        if name not in BACKENDS:
-            raise ValueError(f"unknown actuator {name!r}; valid names: {', '.join(BACKENDS)}")
-        # Not make_actuator(name, ...): its own `name` parameter would swallow uinput's.
-        self.actuator = BACKENDS[name](**self.profile.actuator_kwargs(name, self.display))
+        self.actuator = make_actuator(name, **self.profile.actuator_kwargs(name, self.display))
         self._owns_actuator = True
 
     # -- gymnasium API ------------------------------------------------------------------------
@@ -376,30 +277,3 @@ class ScreenEnv(gym.Env):
             "frame_index": frame.index, "duplicate": frame.duplicate,
             "region": str(frame.region), "return": self._return,
         }
-
-
-class PreviousAction(gym.ObservationWrapper):
-    """Adds the action in flight to the observation: `{"frames": ..., "action": (3,)}`.
-
-    In real time the previous action is still applied while the policy decides the next one;
-    a policy that sees it can account for it (rtgym's action buffer of length 1).
-    """
-
-    def __init__(self, env: gym.Env) -> None:
-        super().__init__(env)
-        self.observation_space = spaces.Dict({
-            "frames": env.observation_space,
-            "action": spaces.Box(ACTION_LOW, ACTION_HIGH, dtype=np.float32)})
-        self._action = np.zeros(3, np.float32)
-
-    def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        self._action = np.zeros(3, np.float32)
-        return super().reset(**kwargs)
-
-    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict]:
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        self._action = np.asarray(info.get("action_in_flight", action), np.float32)
-        return self.observation(obs), reward, terminated, truncated, info
-
-    def observation(self, observation: np.ndarray) -> dict[str, np.ndarray]:
-        return {"frames": observation, "action": self._action.copy()}

@@ -2,7 +2,8 @@
 
 Off the built-in sim there is no telemetry, so the reward a driving agent learns from must
 be read off the picture. `RewardEstimator` is the entry point; `EstimatedReward` puts it in
-front of any gymnasium env that shows a picture.
+front of any gymnasium env that shows a picture, and `EstimatorRewardSource` gives it to
+`pixeldrive/Screen-v0` (`sources.py`: the screen env's reward sources).
 """
 
 from .estimator import (
@@ -15,14 +16,23 @@ from .estimator import (
 )
 from .geometry import SIM_CAR_BOX, SIM_CHASE, GroundGrid, PinholeCamera, PointsCamera, ViewMask
 from .lanes import LaneDetector, LaneEstimate, LaneSettings, RoadModel
+from .sources import (
+    ConstantRewardSource,
+    EstimatorRewardSource,
+    RewardLike,
+    RewardSignal,
+    RewardSource,
+    make_reward_source,
+)
 from .speed import PixelChangeSpeed, SpeedCalibration, SpeedEstimate, fit_linear
 from .speedometer import SpeedometerReader
 from .wrapper import EstimatedReward
 
 __all__ = [
-    "FORMULAS", "SIM_CAR_BOX", "SIM_CHASE", "SIM_SPEED_CALIBRATION", "EstimatedReward",
-    "Estimate", "GroundGrid", "LaneDetector", "LaneEstimate", "LaneSettings",
-    "PinholeCamera", "PixelChangeSpeed", "PointsCamera", "RewardEstimator", "RoadModel",
+    "FORMULAS", "SIM_CAR_BOX", "SIM_CHASE", "SIM_SPEED_CALIBRATION", "ConstantRewardSource",
+    "Estimate", "EstimatedReward", "EstimatorRewardSource", "GroundGrid", "LaneDetector",
+    "LaneEstimate", "LaneSettings", "PinholeCamera", "PixelChangeSpeed", "PointsCamera",
+    "RewardEstimator", "RewardLike", "RewardSignal", "RewardSource", "RoadModel",
     "SpeedCalibration", "SpeedEstimate", "SpeedometerReader", "ViewMask", "fit_linear",
-    "progress_formula", "torcs_formula",
+    "make_reward_source", "progress_formula", "torcs_formula",
 ]

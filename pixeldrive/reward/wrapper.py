@@ -1,7 +1,9 @@
 """`EstimatedReward`: any pixel env's reward replaced by the estimate from its frames.
 
 The env's own reward is kept in `info["true_reward"]` (where the env has one worth scoring
-against, such as the sim), and the whole `Estimate` goes into `info["estimated"]`.
+against, such as the sim), and the whole `Estimate` goes into `info["estimated"]`. For
+`pixeldrive/Screen-v0`, which has no reward of its own, the same estimator is a reward source
+instead: `EstimatorRewardSource` (`sources.py`).
 """
 
 from __future__ import annotations

@@ -14,8 +14,10 @@ from screen_testlib import SimWindowProcess, XConnection, restart
 
 import pixeldrive  # noqa: F401 - registers the envs
 from pixeldrive.config import ConfigError
-from pixeldrive.envs.screen import PreviousAction, RewardSignal, ScreenEnv
+from pixeldrive.envs.previous_action import PreviousAction
+from pixeldrive.envs.screen import ScreenEnv
 from pixeldrive.games import RewardConfig, load_profile
+from pixeldrive.reward import RewardSignal
 
 ACCEL = np.array([0.0, 1.0, 0.0], np.float32)
 NEUTRAL = np.zeros(3, np.float32)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import sys
-import types
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -13,14 +11,14 @@ import pytest
 from pixeldrive.actuation import KeyBindings
 
 from pixeldrive.config import ConfigError
-from pixeldrive.envs.screen import (
-    ConstantReward,
-    EstimatorReward,
+from pixeldrive.games import RewardConfig, games_dir, list_games, load_profile, validate_profile
+from pixeldrive.reward import (
+    ConstantRewardSource,
+    EstimatorRewardSource,
     RewardSignal,
     RewardSource,
     make_reward_source,
 )
-from pixeldrive.games import RewardConfig, games_dir, list_games, load_profile, validate_profile
 
 MINIMAL = {"name": "mygame", "window": "My Game"}
 
@@ -61,6 +59,23 @@ def test_bad_fields_are_named(extra: dict, field: str, reason: str) -> None:
     assert reason in err.value.reason
 
 
+def test_profiles_and_the_play_command_name_the_registered_actuators() -> None:
+    import argparse
+
+    from pixeldrive.actuation import BACKENDS, PROFILE_ACTUATORS
+
+    from pixeldrive.cli import build_parser
+
+    assert set(PROFILE_ACTUATORS) == set(BACKENDS) - {"recording"}
+    for name in PROFILE_ACTUATORS:
+        assert validate_profile({**MINIMAL, "actuator": name}).actuator == name
+    with pytest.raises(ConfigError, match="actuator"):
+        validate_profile({**MINIMAL, "actuator": "recording"})
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    option = next(a for a in sub.choices["play"]._actions if "--actuator" in a.option_strings)
+    assert tuple(option.choices) == PROFILE_ACTUATORS
+
+
 def test_files_that_are_not_profiles(tmp_path: Path) -> None:
     broken = tmp_path / "broken.yaml"
     broken.write_text("name: [unclosed\n")
@@ -91,7 +106,7 @@ def test_actuator_arguments_follow_the_profile() -> None:
 
 
 def test_constant_reward_ends_on_a_still_picture() -> None:
-    source = ConstantReward(value=1.5, stuck_steps=3, threshold=0.5)
+    source = ConstantRewardSource(value=1.5, stuck_steps=3, threshold=0.5)
     assert isinstance(source, RewardSource)
     rng = np.random.default_rng(0)
     moving = [rng.integers(0, 255, (60, 80, 3), dtype=np.uint8) for _ in range(5)]
@@ -131,16 +146,15 @@ class FakeEstimator:
 
 
 def test_estimator_reward_source(monkeypatch: pytest.MonkeyPatch) -> None:
-    import pixeldrive.reward as reward_pkg
+    import pixeldrive.reward.sources as sources
 
     est = [FakeEstimate(10, 0, 0, 0.9, 1.0, False, False),
            FakeEstimate(9, 1.1, 0, 0.8, 0.5, True, False),
            FakeEstimate(8, 1.2, 0, 0.8, 0.2, True, False)]
-    monkeypatch.setattr(reward_pkg, "RewardEstimator", lambda **kw: FakeEstimator(est, **kw),
-                        raising=False)
+    monkeypatch.setattr(sources, "RewardEstimator", lambda **kw: FakeEstimator(est, **kw))
     source = make_reward_source(RewardConfig(source="estimator", offroad_grace=1,
                                              offroad_penalty=5.0, options={"camera": "chase"}))
-    assert isinstance(source, EstimatorReward)
+    assert isinstance(source, EstimatorRewardSource)
     assert source.estimator.options == {"camera": "chase"}
     source.reset()
     frame = np.zeros((48, 64, 3), np.uint8)
@@ -148,10 +162,3 @@ def test_estimator_reward_source(monkeypatch: pytest.MonkeyPatch) -> None:
     assert first == RewardSignal(1.0, False, None, first.info) and first.info["speed"] == 10
     assert not second.terminated, "one step off the road is within the grace"
     assert third == RewardSignal(-5.0, True, "off_track", third.info)
-
-
-def test_estimator_reward_without_the_estimator(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setitem(sys.modules, "pixeldrive.reward", types.ModuleType("pixeldrive.reward"))
-    with pytest.raises(ValueError, match="needs pixeldrive.reward.RewardEstimator.*"
-                       "use reward.source: constant"):
-        make_reward_source(RewardConfig(source="estimator"))

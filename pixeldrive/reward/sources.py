@@ -1,0 +1,113 @@
+"""Reward sources of `pixeldrive/Screen-v0`: what a frame captured from a game is worth.
+
+A reward source scores raw captured frames one at a time and may end the episode; the screen
+env calls it after every capture. Two ship, named after a profile's `reward.source`:
+`ConstantRewardSource` (a fixed reward and a still-picture detector, for any game) and
+`EstimatorRewardSource` (`RewardEstimator` read off the picture). The gymnasium wrapper
+`EstimatedReward` is the other adapter of the same estimator, for envs with their own reward.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+
+import cv2
+import numpy as np
+
+from ..envs.preprocess import preprocess_frame
+from .estimator import RewardEstimator
+
+if TYPE_CHECKING:
+    from ..games import RewardConfig
+
+_STUCK_SIZE = 64  # side of the gray thumbnail the stuck detector compares
+
+
+@dataclass(frozen=True)
+class RewardSignal:
+    """What a reward source says about one frame."""
+
+    reward: float
+    terminated: bool = False
+    reason: str | None = None
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+@runtime_checkable
+class RewardSource(Protocol):
+    """Scores captured frames: `reset()` at each episode, then one call per frame.
+
+    The frame of `reset()` is scored too, and its answer ignored, so that a source comparing
+    consecutive frames (speed from motion, a still picture) has a first one.
+    """
+
+    def reset(self) -> None: ...
+
+    def __call__(self, frame: np.ndarray) -> RewardSignal | float: ...
+
+
+RewardLike = RewardSource | Callable[[np.ndarray], "RewardSignal | float"]
+
+
+class ConstantRewardSource:
+    """`value` per step; the episode ends once the picture barely changes for `stuck_steps`.
+
+    A car that is stopped, crashed into a wall or sitting in a menu shows the same picture
+    frame after frame; the mean absolute gray change of a small thumbnail under `threshold`
+    is that, in any game, without knowing anything about it.
+    """
+
+    def __init__(self, value: float = 0.0, stuck_steps: int = 50, threshold: float = 0.5) -> None:
+        if stuck_steps < 1:
+            raise ValueError(f"stuck_steps must be at least 1, got {stuck_steps}")
+        self.value, self.stuck_steps, self.threshold = float(value), stuck_steps, threshold
+        self.reset()
+
+    def reset(self) -> None:
+        self._previous: np.ndarray | None = None
+        self.still_steps = 0
+
+    def __call__(self, frame: np.ndarray) -> RewardSignal:
+        small = cv2.resize(preprocess_frame(frame, _STUCK_SIZE * 2), (_STUCK_SIZE, _STUCK_SIZE),
+                           interpolation=cv2.INTER_AREA).astype(np.int16)
+        change = float("inf") if self._previous is None else float(
+            np.abs(small - self._previous).mean())
+        self._previous = small
+        self.still_steps = self.still_steps + 1 if change < self.threshold else 0
+        stuck = self.still_steps >= self.stuck_steps
+        return RewardSignal(self.value, stuck, "stuck" if stuck else None,
+                            {"picture_change": change, "still_steps": self.still_steps})
+
+
+class EstimatorRewardSource:
+    """`RewardEstimator` as a reward source: its reward, and episode ends for off-road (after
+    the profile's grace, with its penalty) and stuck."""
+
+    def __init__(self, cfg: RewardConfig) -> None:
+        self.cfg = cfg
+        self.estimator = RewardEstimator(**cfg.options)
+        self._offroad = 0
+
+    def reset(self) -> None:
+        self.estimator.reset()
+        self._offroad = 0
+
+    def __call__(self, frame: np.ndarray) -> RewardSignal:
+        est = self.estimator.update(frame)
+        info = {k: getattr(est, k) for k in ("speed", "track_pos", "angle", "confidence",
+                                             "off_road", "stuck") if hasattr(est, k)}
+        self._offroad = self._offroad + 1 if getattr(est, "off_road", False) else 0
+        if self._offroad > self.cfg.offroad_grace:
+            return RewardSignal(-self.cfg.offroad_penalty, True, "off_track", info)
+        if getattr(est, "stuck", False):
+            return RewardSignal(float(est.reward), True, "stuck", info)
+        return RewardSignal(float(est.reward), False, None, info)
+
+
+def make_reward_source(cfg: RewardConfig) -> RewardSource:
+    """The reward source a profile's `reward` section names."""
+    if cfg.source == "estimator":
+        return EstimatorRewardSource(cfg)
+    return ConstantRewardSource(cfg.value, cfg.stuck_steps, cfg.stuck_threshold)
