@@ -9,6 +9,7 @@ import math
 import numpy as np
 from rich.markup import escape
 
+from ..sim import CAMERAS, DIFFICULTIES
 from .common import (
     CAMERA_HELP,
     DIFFICULTY_HELP,
@@ -54,9 +55,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--track-seed", type=_tracks, default=0, metavar="SEED[,SEED...]",
                    help="track seed or named track (circle, oval, classic); several (0-49, "
                    "1,5,9) are drawn from at every reset")
-    r.add_argument("--difficulty", choices=("easy", "normal", "hard"), default="normal",
+    r.add_argument("--difficulty", choices=DIFFICULTIES, default="normal",
                    help=DIFFICULTY_HELP)
-    r.add_argument("--camera", choices=("chase", "driver", "topdown"), default="chase",
+    r.add_argument("--camera", choices=CAMERAS, default="chase",
                    help=CAMERA_HELP)
     r.add_argument("--laps", type=int, default=1, help="laps per episode")
     r.add_argument("--max-steps", type=int, default=3000, help="env steps before truncation")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from ..sim import CAMERAS, DIFFICULTIES
 from .common import CAMERA_HELP, DIFFICULTY_HELP, HelpFormatter, console, track_arg
 
 
@@ -21,9 +22,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--video", metavar="PATH", help="write an mp4 of the episodes")
     p.add_argument("--track-seed", type=track_arg, default=0,
                    help="track seed (int) or a named track: circle, oval, classic")
-    p.add_argument("--difficulty", choices=("easy", "normal", "hard"), default="normal",
+    p.add_argument("--difficulty", choices=DIFFICULTIES, default="normal",
                    help=DIFFICULTY_HELP)
-    p.add_argument("--camera", choices=("chase", "driver", "topdown"), default="chase",
+    p.add_argument("--camera", choices=CAMERAS, default="chase",
                    help=CAMERA_HELP)
     p.add_argument("--laps", type=int, default=1, help="laps per episode")
     p.add_argument("--max-steps", type=int, default=3000, help="env steps before truncation")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from ..sim import CAMERAS, DIFFICULTIES
 from .common import CAMERA_HELP, DIFFICULTY_HELP, console, track_arg
 
 WINDOW_EPILOG = """\
@@ -49,11 +50,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="client area in pixels (default: 640x480)")
     p.add_argument("--position", type=int, nargs=2, default=(0, 0), metavar=("X", "Y"),
                    help="where the window opens on the screen (default: 0 0)")
-    p.add_argument("--camera", choices=("chase", "driver", "topdown"), default="chase",
+    p.add_argument("--camera", choices=CAMERAS, default="chase",
                    help=f"{CAMERA_HELP} (default: chase)")
     p.add_argument("--track-seed", type=track_arg, default=0,
                    help="track seed (int) or a named track: circle, oval, classic (default: 0)")
-    p.add_argument("--difficulty", choices=("easy", "normal", "hard"), default="normal",
+    p.add_argument("--difficulty", choices=DIFFICULTIES, default="normal",
                    help=f"{DIFFICULTY_HELP} (default: normal)")
     p.add_argument("--fps", type=float, default=30.0,
                    help="frames drawn per second (default: 30); the physics rate is separate")
