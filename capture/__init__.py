@@ -18,13 +18,15 @@ from .errors import (
     XlibMissingError,
 )
 from .region import Region, list_monitors, screen_region
-from .screen import CaptureStats, Frame, ScreenCapture, bgra_to_rgb
+from .screen import CaptureStats, ScreenCapture, bgra_to_rgb
+from .source import Frame, FrameSource, WindowSource
 from .windows import WindowInfo, X11Connection, find_window, list_windows, window_region
 
 __all__ = [
     "CaptureError",
     "CaptureStats",
     "Frame",
+    "FrameSource",
     "NoDisplayError",
     "Region",
     "RegionError",
@@ -36,6 +38,7 @@ __all__ = [
     "WindowHiddenError",
     "WindowInfo",
     "WindowNotFoundError",
+    "WindowSource",
     "X11Connection",
     "XlibMissingError",
     "bgra_to_rgb",

@@ -14,6 +14,7 @@ import numpy as np
 from .display import require_display, x_connection_error
 from .errors import CaptureError, WindowClosedError
 from .region import Region
+from .source import Frame
 from .windows import MatchMode, WindowInfo, X11Connection
 
 # A grab asked for later than its slot by more than this fraction of the period counts as an
@@ -21,25 +22,6 @@ from .windows import MatchMode, WindowInfo, X11Connection
 _OVERRUN_TOLERANCE = 0.1
 # Timestamps kept for the achieved-rate estimate: a few seconds at game frame rates.
 _RATE_WINDOW = 120
-
-
-# eq=False: comparing frames field by field would compare arrays, whose truth is ambiguous.
-@dataclass(frozen=True, eq=False)
-class Frame:
-    """One captured frame.
-
-    ``image`` is HxWx3 uint8 RGB, C-contiguous. ``timestamp`` is ``time.monotonic()`` when the
-    grab was issued, ``index`` counts grabs from 0 and ``region`` is the screen rectangle read.
-    ``duplicate`` is True when the pixels are
-    identical to the previous grab of the same region, which is what a game rendering slower than
-    we grab looks like; a caller can skip such frames or call :meth:`ScreenCapture.wait_next`.
-    """
-
-    image: np.ndarray
-    timestamp: float
-    index: int
-    duplicate: bool
-    region: Region
 
 
 @dataclass(frozen=True)
@@ -67,7 +49,8 @@ def bgra_to_rgb(raw: bytes | bytearray, width: int, height: int) -> np.ndarray:
 
 
 class ScreenCapture:
-    """Capture a screen region, or the client area of a window found by title.
+    """Capture a screen region, or the client area of a window found by title: the X11
+    `FrameSource` (a `WindowSource` when it follows a window).
 
     ``region`` is a :class:`Region` or a string for :meth:`Region.parse` (``"x,y,w,h"``,
     ``"monitor:N"``); without ``window`` it is in screen coordinates and defaults to the first

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -33,6 +34,7 @@ from .stack import FrameStacker
 
 if TYPE_CHECKING:
     from pixeldrive.actuation import XTestKeys
+    from pixeldrive.capture import FrameSource, WindowInfo
 
 _RATE_WINDOW = 50  # steps in the achieved-rate estimate
 
@@ -44,6 +46,9 @@ class ScreenEnv(gym.Env):
         game: a shipped profile name (`pixeldrive`, `torcs`), a YAML path or a `GameProfile`.
         title: capture this window title instead of the profile's (matched per the profile).
         display: X display name; default `$DISPLAY`.
+        source: an open `pixeldrive.capture.FrameSource` to read frames from instead of the
+            window or region the profile names (which `close()` leaves open); one that follows
+            a window (a `WindowSource`) gets the keyboard focus at each reset.
         actuator: a backend name to use instead of the profile's, or an open `Actuator`
             (which `close()` puts in neutral but leaves open).
         reward: a `pixeldrive.reward.RewardSource` or any callable frame -> reward or
@@ -58,8 +63,8 @@ class ScreenEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, game: str | Path | GameProfile = "pixeldrive", *, title: str | None = None,
-                 display: str | None = None, actuator: Any = None, reward: RewardLike | None = None,
-                 control_hz: float | None = None, max_steps: int | None = None, size: int = 128,
+                 display: str | None = None, source: FrameSource | None = None,
+                 actuator: Any = None, reward: RewardLike | None = None, control_hz: float | None = None, max_steps: int | None = None, size: int = 128,
                  stack: int = 4, overrun_tolerance: float = 0.5, reset_keys: bool = True,
                  render_mode: str | None = None) -> None:
         from pixeldrive.capture import require_display
@@ -82,7 +87,8 @@ class ScreenEnv(gym.Env):
         self.action_space = spaces.Box(ACTION_LOW, ACTION_HIGH, dtype=np.float32)
         self._reward = reward if reward is not None else make_reward_source(p.reward)
         self._stacker = FrameStacker(stack, size, size)
-        self.capture: Any = None
+        self.capture: FrameSource | None = source
+        self._owns_capture = source is None
         self.actuator: Any = None
         self._keys: XTestKeys | None = None  # focus and reset keys, opened when first needed
         self._owns_actuator = False
@@ -95,8 +101,10 @@ class ScreenEnv(gym.Env):
         self._window_lost = False
         self.title = title if title is not None else p.window
         try:
-            self.display = require_display(display)
-            self._open_capture()
+            # A given source may need no display at all (a video file, synthetic frames).
+            self.display = require_display(display) if source is None else display
+            if source is None:
+                self._open_capture()
             self._open_actuator(actuator)
         except BaseException:
             self.close()
@@ -134,19 +142,21 @@ class ScreenEnv(gym.Env):
 
         self._check_open()
         self.actuator.neutral()
-        if not self._window_lost and self.capture.window is not None:
+        window = self._window()
+        if not self._window_lost and window is not None:
             try:
                 self.capture.refresh_window()
             except WindowClosedError:
                 self._window_lost = True  # closed between episodes
-        if self._window_lost:
+        if self._window_lost and self._owns_capture:
             # The game may have been restarted: look for its window again, by title.
             if self.capture is not None:
                 self.capture.close()
                 self.capture = None
             self._open_capture()
-            self._window_lost = False
-        window = self.capture.window
+        # A source the caller gave is theirs to bring back; its next grab says if it is.
+        self._window_lost = False
+        window = self._window()
         if self.profile.focus and window is not None:
             self._reset_keys().focus(window.id)
         keys = self.profile.reset.keys
@@ -218,17 +228,20 @@ class ScreenEnv(gym.Env):
         return self._frame.image
 
     def close(self) -> None:
-        """Neutral first, then release the actuator, the reset keys and the capture."""
+        """Neutral first, then release the actuator, the reset keys and the capture (unless
+        the caller gave it)."""
         if self._closed:
             return
         self._closed = True
         errors: list[BaseException] = []
-        for release in (self._release_actuator, self._keys, self.capture):
+        releases: list[Callable[[], None]] = [self._release_actuator]
+        if self._keys is not None:
+            releases.append(self._keys.close)
+        if self.capture is not None and self._owns_capture:
+            releases.append(self.capture.close)
+        for release in releases:
             try:
-                if callable(release):
-                    release()
-                elif release is not None:
-                    release.close()
+                release()
             except Exception as exc:
                 errors.append(exc)
         if errors:
@@ -243,6 +256,12 @@ class ScreenEnv(gym.Env):
             actuator.close()
         else:
             actuator.neutral()
+
+    def _window(self) -> WindowInfo | None:
+        """The window the source follows, if it follows one."""
+        from pixeldrive.capture import WindowSource
+
+        return self.capture.window if isinstance(self.capture, WindowSource) else None
 
     def _reset_keys(self) -> XTestKeys:
         if self._keys is None:
