@@ -1,6 +1,7 @@
 """Actuation: turn Controls(steer, accel, brake) into input a game accepts.
 
-Every backend is an ``Actuator``; pick one by name with ``make_actuator``.
+Every backend is an ``Actuator``; pick one by name with ``make_actuator`` (``registry.py``
+lists the names). ``XTestKeys`` also presses single keys, for a game's menus and resets.
 Platform libraries are imported only when their backend is created.
 """
 

@@ -1,8 +1,9 @@
 """Screen capture for pixeldrive: grab a screen region or a game window as RGB frames.
 
 Everything here works on X11 (a real display or a headless Xvfb started with
-:class:`VirtualDisplay`). Window lookup by title needs python-xlib
+:class:`VirtualDisplay`). Window lookup by title (``x11.py``) needs python-xlib
 (``pip install 'pixeldrive[x11]'``), imported only when a window is asked for.
+:class:`ScreenCapture` is one :class:`FrameSource` (``source.py``); a screen env reads any.
 """
 
 from .display import VirtualDisplay, display_available, require_display
@@ -20,13 +21,23 @@ from .errors import (
 from .region import Region, list_monitors, screen_region
 from .screen import CaptureStats, ScreenCapture, bgra_to_rgb
 from .source import Frame, FrameSource, WindowSource
-from .windows import WindowInfo, X11Connection, find_window, list_windows, window_region
+from .x11 import (
+    MATCH_MODES,
+    MatchMode,
+    WindowInfo,
+    X11Connection,
+    find_window,
+    list_windows,
+    window_region,
+)
 
 __all__ = [
+    "MATCH_MODES",
     "CaptureError",
     "CaptureStats",
     "Frame",
     "FrameSource",
+    "MatchMode",
     "NoDisplayError",
     "Region",
     "RegionError",

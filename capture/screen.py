@@ -15,7 +15,7 @@ from .display import require_display, x_connection_error
 from .errors import CaptureError, WindowClosedError
 from .region import Region
 from .source import Frame
-from .windows import MatchMode, WindowInfo, X11Connection
+from .x11 import MatchMode, WindowInfo, X11Connection
 
 # A grab asked for later than its slot by more than this fraction of the period counts as an
 # overrun; smaller slips are scheduler noise, not a caller that is too slow for the target rate.

@@ -15,7 +15,7 @@ import numpy as np
 from .region import Region
 
 if TYPE_CHECKING:
-    from .windows import WindowInfo
+    from .x11 import WindowInfo
 
 
 # eq=False: comparing frames field by field would compare arrays, whose truth is ambiguous.

@@ -16,6 +16,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from pixeldrive.actuation import PROFILE_ACTUATORS
+from pixeldrive.capture import MatchMode
 
 from .validation import ConfigError, validate_model
 
@@ -106,7 +107,7 @@ class GameProfile(_Strict):
     name: str
     description: str = ""
     window: str | None = None  # window title to capture, matched per `match`
-    match: Literal["substring", "exact", "regex"] = "substring"
+    match: MatchMode = "substring"
     region: str | None = None  # or a fixed screen region "x,y,w,h" / "monitor:N"
     crop: str | None = None  # "x,y,w,h" inside the window's client area (leave out a HUD)
     actuator: Literal[PROFILE_ACTUATORS] = "xtest"

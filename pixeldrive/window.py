@@ -19,11 +19,14 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 
 from .sim import CAMERAS, Camera, CameraSpec, RaceSim, get_scene
+
+if TYPE_CHECKING:
+    from pixeldrive.capture import MatchMode
 
 DEFAULT_TITLE = "pixeldrive"
 # Catching up after a stall is capped: beyond this many physics steps the sim time slips
@@ -274,7 +277,7 @@ def window_command(args: Sequence[str] = ()) -> list[str]:
 
 
 def launch_window(args: Sequence[str], title: str, display: str | None = None,
-                  timeout: float = 20.0, match: str = "exact",
+                  timeout: float = 20.0, match: MatchMode = "exact",
                   stderr: IO[bytes] | int | None = subprocess.PIPE) -> subprocess.Popen:
     """Start `pixeldrive window ARGS --title TITLE` and return once its window is on screen."""
     env = dict(os.environ)
@@ -291,7 +294,7 @@ def launch_window(args: Sequence[str], title: str, display: str | None = None,
 
 
 def wait_for_window(title: str, display: str | None = None, timeout: float = 20.0,
-                    match: str = "exact", proc: subprocess.Popen | None = None) -> Any:
+                    match: MatchMode = "exact", proc: subprocess.Popen | None = None) -> Any:
     """Poll until a window with `title` is viewable; fail early if `proc` exits first."""
     from pixeldrive.capture import WindowNotFoundError, find_window
 
@@ -302,7 +305,7 @@ def wait_for_window(title: str, display: str | None = None, timeout: float = 20.
             raise RuntimeError(f"the game exited (status {proc.returncode}) before its window "
                                f"{title!r} appeared" + (f":\n{err}" if err else ""))
         try:
-            return find_window(title, display, match)  # type: ignore[arg-type]
+            return find_window(title, display, match)
         except WindowNotFoundError:
             if time.monotonic() >= deadline:
                 raise

@@ -6,7 +6,7 @@ import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from types import TracebackType
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 from .display import require_display, resolve_display_name, x_connection_error
 from .errors import (
@@ -19,7 +19,7 @@ from .errors import (
 from .region import Region
 
 MatchMode = Literal["substring", "exact", "regex"]
-MATCH_MODES: tuple[str, ...] = ("substring", "exact", "regex")
+MATCH_MODES: tuple[str, ...] = get_args(MatchMode)
 
 # Enough titles to recognise the intended window without flooding a terminal.
 _MAX_TITLES_IN_ERROR = 40
@@ -138,11 +138,6 @@ class X11Connection:
                 yield from visit(child)
 
         return visit(self._root)
-
-    def find_windows(self, title: str, match: MatchMode = "substring") -> list[WindowInfo]:
-        """All viewable windows whose title matches, bottom to top."""
-        matches = _matcher(title, match)
-        return [w for w in self.list_windows() if matches(w.title)]
 
     def find_window(self, title: str, match: MatchMode = "substring") -> WindowInfo:
         """The best-matching viewable window, or :class:`WindowNotFoundError` listing titles.
