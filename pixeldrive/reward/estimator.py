@@ -23,7 +23,7 @@ from .lanes import LaneDetector, LaneEstimate, LaneSettings, RoadModel
 from .speed import CONTROL_DT, PixelChangeSpeed, SpeedCalibration, SpeedEstimate
 from .speedometer import SpeedometerReader
 
-# fit by `python -m pixeldrive.reward.calibrate --seeds 0-99 --steps 60` (chase camera,
+# fit by `python scripts/fit_speed_calibration.py --seeds 0-99 --steps 60` (chase camera,
 # 128 px): the flow is metric by construction, so its fit is close to the identity
 SIM_SPEED_CALIBRATION = SpeedCalibration(flow_scale=1.0005, flow_bias=0.0286,
                                          change_scale=49.838, change_bias=0.0)
