@@ -7,7 +7,7 @@ and is replaced atomically too.
 
     checkpoints/step-000120000/
         weights.safetensors   every network (targets included), shared tensors stored once
-        optim.safetensors     optimizer state tensors and the torch RNG state
+        optim.safetensors     optimizer state tensors and the torch RNG state (none in an export)
         meta.json             config, counters, exploration state, numpy RNG states, aliases
 """
 
@@ -112,8 +112,9 @@ def save_checkpoint(directory: Path, name: str, modules: dict[str, nn.Module],
     weights, aliases = _flatten_modules(modules)
     save_file(weights, str(tmp / "weights.safetensors"))
     opt_tensors, opt_meta = _flatten_optimizers(optimizers)
-    opt_tensors["rng.torch"] = torch.get_rng_state()
-    save_file(opt_tensors, str(tmp / "optim.safetensors"))
+    if optimizers:  # a policy-only export holds no optimizer state: nothing to resume from
+        opt_tensors["rng.torch"] = torch.get_rng_state()
+        save_file(opt_tensors, str(tmp / "optim.safetensors"))
     full_meta = {"format_version": FORMAT_VERSION, "saved_at": time.time(), **meta,
                  "aliases": aliases, "optimizers": opt_meta}
     with open(tmp / "meta.json", "w") as f:

@@ -60,7 +60,8 @@ def export_policy(name_or_path: str, out: str | Path, name: str | None = None
     module = "online" if "online" in agent.modules() else "actor"
     keep = {k: v for k, v in meta.items()
             if k not in ("aliases", "optimizers", "format_version", "saved_at")}
-    keep.update(policy_only=module, exported_from=str(ckpt))
+    # an export of an export still names the checkpoint the policy was trained in
+    keep.update(policy_only=module, exported_from=meta.get("exported_from", str(ckpt)))
     return cfg, save_checkpoint(Path(out), name or ckpt.name, {module: agent.modules()[module]},
                                 {}, keep)
 
