@@ -292,10 +292,11 @@ def test_saving_again_at_the_same_step_replaces_the_checkpoint(run_dir: Path) ->
 
 @pytest.mark.parametrize("umask", [0o022, 0o077])
 def test_checkpoint_files_get_the_mode_the_umask_gives(tmp_path: Path, umask: int) -> None:
+    net = torch.nn.Linear(2, 2)
     previous = os.umask(umask)
     try:
-        ckpt = checkpoint.save_checkpoint(tmp_path, "step-000000001",
-                                          {"net": torch.nn.Linear(2, 2)}, {}, {})
+        ckpt = checkpoint.save_checkpoint(tmp_path, "step-000000001", {"net": net},
+                                          {"opt": torch.optim.Adam(net.parameters())}, {})
     finally:
         os.umask(previous)
     for name in CHECKPOINT_FILES:
