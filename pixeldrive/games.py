@@ -8,6 +8,7 @@ names the file, the field and the reason (a `ConfigError`, like training configs
 
 from __future__ import annotations
 
+import re
 import time
 from importlib import resources
 from pathlib import Path
@@ -75,6 +76,9 @@ class KeyPress(_Strict):
 class ResetConfig(_Strict):
     keys: list[KeyPress] = Field(default_factory=list)  # pressed in order at every reset
     settle: float = Field(0.5, ge=0.0, le=60.0)  # seconds to wait after the keys
+    # Seconds after `settle` (and after a launch's start keys) before the car can move, e.g.
+    # a start-light sequence: a stuck detector must not count them.
+    countdown: float = Field(0.0, ge=0.0, le=60.0)
 
 
 class RewardConfig(_Strict):
@@ -87,18 +91,97 @@ class RewardConfig(_Strict):
     options: dict[str, Any] = Field(default_factory=dict)  # RewardEstimator keyword arguments
 
 
+_PLACEHOLDER = re.compile(r"{([^{}]*)}")
+BUILTIN_PLACEHOLDERS = ("home",)  # the game's home folder
+TRACK_PLACEHOLDERS = ("track", "category")  # with `tracks`: the chosen track, its folder's parent
+
+
+class SetupStep(_Strict):
+    """A command run in a fresh game home before the edits (e.g. the game's own first-start
+    script that fills it); `{placeholders}` are filled in, HOME and `env` are set."""
+
+    command: list[str] = Field(min_length=1)
+    cwd: str | None = None
+
+
+class ConfigEdit(_Strict):
+    """One change to a game's config file in the XML params format (TORCS): set `attribute`
+    in `section` ("A/B": nested sections, created when missing) to `value`, or with `remove`
+    delete the attribute, or the whole section when no attribute is given."""
+
+    file: str  # relative to the game home (or absolute); placeholders allowed
+    section: str = Field(min_length=1)
+    attribute: str | None = None
+    value: str | None = None
+    kind: Literal["str", "num"] = "str"  # attstr or attnum
+    remove: bool = False
+
+    @field_validator("value", mode="before")
+    @classmethod
+    def _text(cls, value: Any) -> Any:
+        return value if value is None or isinstance(value, str) else str(value)
+
+    @model_validator(mode="after")
+    def _shape(self) -> ConfigEdit:
+        if self.remove and self.value is not None:
+            raise ValueError("value: an edit that removes takes no value")
+        if not self.remove and (self.attribute is None or self.value is None):
+            raise ValueError("value: set `attribute` and `value`, or `remove: true`")
+        return self
+
+
+class TracksConfig(_Strict):
+    """Where the game's tracks are: every folder `glob` matches is a track named after it
+    (`{track}`), its parent folder's name is `{category}`."""
+
+    glob: str = Field(min_length=1)
+    default: str = Field(min_length=1)
+
+
 class LaunchConfig(_Strict):
     """How `--headless` starts the game on the virtual display."""
 
     builtin: bool = False  # run `pixeldrive window` with `args`
-    command: list[str] | None = None  # or any other program, argv style
+    command: list[str] | None = None  # or any other program, argv style; placeholders allowed
     args: list[str] = Field(default_factory=list)
     timeout: float = Field(20.0, gt=0.0, le=600.0)  # seconds for its window to appear
+    cwd: str | None = None  # the command's working folder
+    requires: list[str] = Field(default_factory=list)  # programs or files the game needs
+    install_hint: str = ""  # how to install them, shown when one is missing
+    home: Literal["inherit", "private"] = "inherit"  # private: HOME is a fresh folder
+    env: dict[str, str] = Field(default_factory=dict)  # set for setup and the game
+    setup: list[SetupStep] = Field(default_factory=list)  # run once in a fresh home
+    edits: list[ConfigEdit] = Field(default_factory=list)  # applied before every start
+    tracks: TracksConfig | None = None
+    vars: dict[str, str | int | float] = Field(default_factory=dict)  # more placeholders
+    display_size: str = "1024x768"  # the virtual display's size, WxH
+    start_keys: list[KeyPress] = Field(default_factory=list)  # from its first window to a race
+    pointer: bool = True  # move the pointer into the window (no window manager: focus)
+
+    @field_validator("display_size")
+    @classmethod
+    def _size(cls, value: str) -> str:
+        w, _, h = value.partition("x")
+        if not (w.isdigit() and h.isdigit() and int(w) > 0 and int(h) > 0):
+            raise ValueError(f"expected WIDTHxHEIGHT such as 1024x768, got {value!r}")
+        return value
 
     @model_validator(mode="after")
     def _one(self) -> LaunchConfig:
         if self.builtin == bool(self.command):
             raise ValueError("builtin: set `builtin: true` or a `command`, exactly one")
+        known = set(BUILTIN_PLACEHOLDERS) | set(self.vars)
+        if self.tracks is not None:
+            known |= set(TRACK_PLACEHOLDERS)
+        texts = [("command", t) for t in self.command or []]
+        texts += [(f"setup.{i}.command", t) for i, s in enumerate(self.setup) for t in s.command]
+        texts += [(f"edits.{i}", t) for i, e in enumerate(self.edits)
+                  for t in (e.file, e.section, e.value or "")]
+        for where, text in texts:
+            for name in _PLACEHOLDER.findall(text):
+                if name not in known:
+                    raise ValueError(f"{where}: unknown placeholder {{{name}}} in {text!r}; "
+                                     f"known: {', '.join(sorted(known))} (add it to `vars`)")
         return self
 
 

@@ -1,5 +1,6 @@
 # TORCS 1.3.7 as packaged by Debian/Ubuntu (`apt-get install torcs`), driven with the arrow
-# keys of its default human driver. See docs/screen.md for running it under Xvfb.
+# keys of its default human driver. `launch` starts it from nothing on a private Xvfb (see
+# docs/screen.md); without --headless, start it and a race yourself.
 name: torcs
 description: TORCS 1.3.7 (Debian package), a human-driver race driven through XTest arrow keys.
 
@@ -16,12 +17,14 @@ max_steer_rate: 8.0
 control_hz: 10
 max_steps: 3000
 
-# Esc opens the race menu; Return on its first entry restarts the race.
+# Esc opens the race menu; Return on its first entry restarts the race. The car then waits
+# for the start lights: `countdown` seconds in which nothing the agent does moves it.
 reset:
   keys:
     - {key: Escape, hold: 0.05, after: 0.5}
     - {key: Return, hold: 0.05, after: 0.5}
-  settle: 3.0
+  settle: 1.0
+  countdown: 3.0
 
 # TORCS's picture is never perfectly still (the dashboard and smoke animate), so the stuck
 # detector allows a little more change than for the built-in window.
@@ -31,5 +34,58 @@ reward:
   stuck_steps: 50
   stuck_threshold: 1.0
 
+launch:
+  requires: [/usr/lib/x86_64-linux-gnu/torcs/torcs-bin, /usr/share/games/torcs]
+  install_hint: sudo apt-get install torcs
+  # The game binary itself, not the /usr/games/torcs wrapper: a direct child can be stopped
+  # for sure. The wrapper's two jobs are done here: its environment and, in `setup`, its
+  # first-start script that fills $HOME/.torcs.
+  command: [/usr/lib/x86_64-linux-gnu/torcs/torcs-bin, -l, "{home}/.torcs",
+            -L, /usr/lib/x86_64-linux-gnu/torcs, -D, /usr/share/games/torcs]
+  cwd: /usr/share/games/torcs
+  home: private   # HOME is a fresh folder: the user's ~/.torcs stays untouched
+  env:
+    LD_LIBRARY_PATH: /usr/lib/x86_64-linux-gnu/torcs/lib
+    ALSOFT_DRIVERS: "null"   # no sound device under Xvfb
+  setup:
+    - command: [bash, -c, 'mkdir -p "$HOME/.torcs" && bash /usr/lib/x86_64-linux-gnu/torcs/setup_linux.sh "$HOME/.torcs"']
+      cwd: /usr/share/games/torcs
+  tracks:
+    glob: /usr/share/games/torcs/tracks/*/*
+    default: g-track-1
+  vars:
+    laps: 20
+    width: 640
+    height: 480
+  display_size: 800x600
+  timeout: 30
+  edits:
+    # picture: window size, no sound
+    - {file: .torcs/config/screen.xml, section: Screen Properties, attribute: x, value: "{width}", kind: num}
+    - {file: .torcs/config/screen.xml, section: Screen Properties, attribute: y, value: "{height}", kind: num}
+    - {file: .torcs/config/screen.xml, section: Screen Properties, attribute: fullscreen, value: "no"}
+    - {file: .torcs/config/sound.xml, section: Sound Settings, attribute: state, value: disabled}
+    - {file: .torcs/config/sound.xml, section: Menu Music, attribute: enable, value: disabled}
+    # camera: the near chase view (F2's first), the sim's "chase" camera: the agent sees its car
+    - {file: .torcs/config/graph.xml, section: Display Mode/Player, attribute: camera, value: "0", kind: num}
+    - {file: .torcs/config/graph.xml, section: Display Mode/Player, attribute: camera head list, value: "0", kind: num}
+    # the race: one human driver in car7-trb1 on {track}, {laps} laps
+    - {file: .torcs/config/raceman/quickrace.xml, section: Tracks/1, attribute: name, value: "{track}"}
+    - {file: .torcs/config/raceman/quickrace.xml, section: Tracks/1, attribute: category, value: "{category}"}
+    - {file: .torcs/config/raceman/quickrace.xml, section: Quick Race, attribute: laps, value: "{laps}", kind: num}
+    - {file: .torcs/config/raceman/quickrace.xml, section: Drivers, remove: true}
+    - {file: .torcs/config/raceman/quickrace.xml, section: Drivers, attribute: maximum number, value: "40", kind: num}
+    - {file: .torcs/config/raceman/quickrace.xml, section: Drivers, attribute: focused module, value: human}
+    - {file: .torcs/config/raceman/quickrace.xml, section: Drivers, attribute: focused idx, value: "1", kind: num}
+    - {file: .torcs/config/raceman/quickrace.xml, section: Drivers/1, attribute: idx, value: "1", kind: num}
+    - {file: .torcs/config/raceman/quickrace.xml, section: Drivers/1, attribute: module, value: human}
+    - {file: .torcs/drivers/human/human.xml, section: Robots/index/1, attribute: car name, value: car7-trb1}
+  # splash → Race → Quick Race → New Race
+  start_keys:
+    - {key: Return, hold: 0.05, after: 2.0}
+    - {key: Return, hold: 0.05, after: 1.0}
+    - {key: Return, hold: 0.05, after: 1.0}
+    - {key: Return, hold: 0.05, after: 6.0}
+
 start_hint: start TORCS on this display (`torcs &`) and begin a race (Race > Quick Race > New
-  Race); see docs/screen.md
+  Race), or run with --headless to have it started; see docs/screen.md
