@@ -185,6 +185,26 @@ class LaunchConfig(_Strict):
         return self
 
 
+class HudFieldConfig(_Strict):
+    """A number the game prints on its HUD, read by `pixeldrive.reward.hud.HudReader`."""
+
+    region: tuple[int, int, int, int]  # x, y, w, h in the window's pixels
+    ink: tuple[int, int, int]  # the text's colour, R, G, B
+    tolerance: int = Field(80, ge=0, le=255)  # max channel difference from `ink`
+    pattern: str = r"(\d+)"  # regex over the text read; group 1 is the number
+    glyphs: str  # glyph set (.npz) learned from labelled crops, relative to the games folder
+
+    @field_validator("pattern")
+    @classmethod
+    def _regex(cls, value: str) -> str:
+        try:
+            if re.compile(value).groups < 1:
+                raise ValueError(f"needs a group around the number, e.g. (\\d+), got {value!r}")
+        except re.error as exc:
+            raise ValueError(f"not a regular expression: {exc}") from None
+        return value
+
+
 class GameProfile(_Strict):
     name: str
     description: str = ""
@@ -203,6 +223,7 @@ class GameProfile(_Strict):
     # XTest keys go to the window with the keyboard focus: give it to the game at every reset.
     focus: bool = True
     launch: LaunchConfig | None = None
+    hud: dict[str, HudFieldConfig] = Field(default_factory=dict)  # e.g. speed, lap
     start_hint: str = ""  # how to start the game, shown when its window is missing
 
     _check_region = field_validator("region", "crop")(_check_region_text)

@@ -80,12 +80,23 @@ launch:
     - {file: .torcs/config/raceman/quickrace.xml, section: Drivers/1, attribute: idx, value: "1", kind: num}
     - {file: .torcs/config/raceman/quickrace.xml, section: Drivers/1, attribute: module, value: human}
     - {file: .torcs/drivers/human/human.xml, section: Robots/index/1, attribute: car name, value: car7-trb1}
+    # Quirk: with the automatic gearbox, braking at standstill engages reverse and the car
+    # backs away at up to ~80 km/h; the binary's `auto reverse` switch (absent from the stock
+    # file) set to no keeps it standing (measured on g-track-1).
+    - {file: .torcs/drivers/human/preferences.xml, section: Preferences/Drivers/1, attribute: auto reverse, value: "no"}
   # splash → Race → Quick Race → New Race
   start_keys:
     - {key: Return, hold: 0.05, after: 2.0}
     - {key: Return, hold: 0.05, after: 1.0}
     - {key: Return, hold: 0.05, after: 1.0}
     - {key: Return, hold: 0.05, after: 6.0}
+
+# The HUD at 640x480: the speed in km/h, blue seven-segment digits in the speedometer, and the
+# lap counter ("2 / 20") on the board top-left. Glyph sets built by scripts/learn_hud_glyphs.py
+# from the labelled crops in tests/data/torcs_hud.
+hud:
+  speed: {region: [350, 452, 50, 24], ink: [0, 0, 255], tolerance: 80, glyphs: torcs/glyphs/speed.npz}
+  lap: {region: [58, 22, 38, 10], ink: [255, 255, 255], tolerance: 90, pattern: '(\d+)/\d+', glyphs: torcs/glyphs/lap.npz}
 
 start_hint: start TORCS on this display (`torcs &`) and begin a race (Race > Quick Race > New
   Race), or run with --headless to have it started; see docs/screen.md
