@@ -1,18 +1,29 @@
 #!/usr/bin/env bash
 # Set up pixeldrive on a fresh Debian/Ubuntu machine: system packages, a venv in .venv, the
 # CPU build of torch, and the package with its dev extras. Safe to run again: it only adds
-# what is missing.
+# what is missing. TORCS (for the real-game tests) is opt-in:
+#   PIXELDRIVE_TORCS=1 bash scripts/bootstrap.sh     or     bash scripts/bootstrap.sh --with-torcs
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 PYTHON=${PYTHON:-python3}
 TORCH_VERSION=${TORCH_VERSION:-2.13.0}
 APT_PACKAGES="xvfb xdotool x11-utils"
+for arg in "$@"; do
+  case "$arg" in
+    --with-torcs) PIXELDRIVE_TORCS=1 ;;
+    *) echo "bootstrap: unknown option $arg (known: --with-torcs)" >&2; exit 2 ;;
+  esac
+done
 
 missing=""
 for cmd in Xvfb xdotool xwininfo; do
   command -v "$cmd" >/dev/null 2>&1 || missing="yes"
 done
+if [ "${PIXELDRIVE_TORCS:-0}" = "1" ]; then
+  APT_PACKAGES="$APT_PACKAGES torcs"
+  [ -x /usr/lib/x86_64-linux-gnu/torcs/torcs-bin ] || missing="yes"
+fi
 if [ -n "$missing" ]; then
   if [ "$(id -u)" = "0" ]; then SUDO=""; elif command -v sudo >/dev/null 2>&1; then SUDO="sudo"; else SUDO="none"; fi
   if [ "$SUDO" = "none" ]; then

@@ -36,7 +36,8 @@ def test_shipped_profiles_load_from_the_package() -> None:
     assert [k.key for k in torcs.reset.keys] == ["Escape", "Return"]
     assert (torcs.keys.left, torcs.keys.right, torcs.keys.accel, torcs.keys.brake) == (
         "Left", "Right", "Up", "Down")
-    assert torcs.launch is None and torcs.period == pytest.approx(0.1)
+    assert torcs.launch is not None and torcs.launch.home == "private"
+    assert torcs.period == pytest.approx(0.1)
     assert load_profile(games_dir() / "torcs.yaml") == torcs
 
 
