@@ -115,6 +115,12 @@ class XTestKeys:
         window.set_input_focus(self._X.RevertToParent, self._X.CurrentTime)
         self._display.sync()
 
+    def move_pointer(self, x: int, y: int) -> None:
+        """Put the pointer at screen position (x, y): without a window manager the keyboard
+        focus follows it."""
+        self._xtest.fake_input(self._display, self._X.MotionNotify, x=int(x), y=int(y))
+        self._display.sync()
+
     def close(self) -> None:
         """Close the connection; safe to call twice."""
         display, self._display = self._display, None

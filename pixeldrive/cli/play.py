@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import json
+from typing import Any
 
 from .common import HelpFormatter, console, set_threads, threads_arg, track_arg
 
@@ -46,6 +48,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--actuator", choices=PROFILE_ACTUATORS, default=None,
                    help="override the profile's actuator (xtest keyboard, uinput/vjoy/vgamepad "
                    "virtual pads, null sends nothing)")
+    g.add_argument("--track", help="the track a --headless game races on (one it ships, e.g. "
+                   "g-track-1 for torcs; default: the profile's)")
+    g.add_argument("--json", action="store_true", help="print one JSON object per episode on "
+                   "stdout (laps, lap_times, max_speed_kmh, mean_speed_kmh, off_road_steps, "
+                   "steps, termination, timing); progress stays on stderr")
     g.add_argument("--title", help="capture this window title instead of the profile's")
     g.add_argument("--hz", type=float, help="control rate instead of the profile's control_hz")
     g.add_argument("--max-steps", type=int, help="steps per episode instead of the profile's")
@@ -100,7 +107,12 @@ def run_play_screen(args: argparse.Namespace) -> int:
         args.game, checkpoint=args.checkpoint, policy=args.policy, headless=args.headless,
         episodes=args.episodes, actuator=args.actuator, device=args.device,
         control_hz=args.hz, max_steps=args.max_steps, title=args.title,
-        track_seed=args.track_seed, torch_threads=args.torch_threads)
+        track_seed=args.track_seed, track=args.track, torch_threads=args.torch_threads)
+
+    def print_json(report: Any) -> None:
+        print(json.dumps(report.as_dict(), allow_nan=False), flush=True)
+
     reports = play_screen(options, log=lambda line: console.print(line, markup=False,
-                                                                  highlight=False))
+                                                                  highlight=False),
+                          on_episode=print_json if args.json else None)
     return 0 if reports or args.episodes == 0 else 1

@@ -35,6 +35,7 @@ from .stack import FrameStacker
 if TYPE_CHECKING:
     from pixeldrive.actuation import XTestKeys
     from pixeldrive.capture import FrameSource, WindowInfo
+    from pixeldrive.reward.hud import HudReader
 
 _RATE_WINDOW = 50  # steps in the achieved-rate estimate
 
@@ -99,6 +100,11 @@ class ScreenEnv(gym.Env):
         self._steps = self._overruns = 0
         self._return = self._capture_ms = 0.0
         self._window_lost = False
+        self._hud: HudReader | None = None
+        if p.hud:
+            from pixeldrive.reward.hud import HudReader
+
+            self._hud = HudReader.from_profile(p)
         self.title = title if title is not None else p.window
         try:
             # A given source may need no display at all (a video file, synthetic frames).
@@ -162,7 +168,9 @@ class ScreenEnv(gym.Env):
         keys = self.profile.reset.keys
         if self.reset_keys and keys:
             self._reset_keys().tap(keys)
-            time.sleep(self.profile.reset.settle)
+            # the countdown too: nothing the agent does moves the car before it ends, so the
+            # episode (and the stuck detector) starts when the car can move
+            time.sleep(self.profile.reset.settle + self.profile.reset.countdown)
         if hasattr(self._reward, "reset"):
             self._reward.reset()
         self._steps = self._overruns = 0
@@ -295,4 +303,6 @@ class ScreenEnv(gym.Env):
             "capture_ms": self._capture_ms, "frame_time": frame.timestamp,
             "frame_index": frame.index, "duplicate": frame.duplicate,
             "region": str(frame.region), "return": self._return,
+            # what the game's HUD says (speed km/h, lap), where the profile says how to read it
+            "hud": self._hud.read(frame.image) if self._hud is not None else {},
         }

@@ -99,8 +99,10 @@ def test_command_errors_are_clear(sim_window, capsys) -> None:
         run_play_screen(play_args("--policy", "keyboard-passthrough", "--headless"))
     with pytest.raises(ValueError, match="needs --checkpoint"):
         run_play_screen(play_args("--policy", "checkpoint"))
-    with pytest.raises(ValueError, match="no `launch` section"):
-        run_play_screen(play_args("--game", "torcs", "--headless"))
+    with pytest.raises(ValueError, match="--track sets up the race"):
+        run_play_screen(play_args("--game", "torcs", "--track", "g-track-1"))
+    with pytest.raises(ValueError, match="--track is for games launched"):
+        run_play_screen(play_args("--headless", "--track", "g-track-1"))
     with pytest.raises(ValueError, match="--video records the sim"):
         run_play_screen(play_args("--video", "out.mp4"))
     with pytest.raises(ValueError, match="--episodes must be 0"):
@@ -116,3 +118,31 @@ def test_window_command_is_registered() -> None:
                    "--max-seconds", "--list"):
         assert option in text
     assert "truth log rows" in text
+
+
+def test_hud_stats_count_laps_after_the_first_and_ignore_misreads() -> None:
+    from pixeldrive.play_screen import HudStats
+
+    stats = HudStats(stable=2)
+    # grid (lap 0), the line at t=2 (lap 1), a one-frame misread 7, lap 2 at t=40, lap 3 at t=75
+    laps = [0, 0, 1, 1, 1, 7, 1, 2, 2, 2, 3, 3]
+    times = [0, 1, 2, 3, 10, 20, 30, 40, 41, 50, 75, 76]
+    speeds = [0, 10, 50, None, 100, 120, 80, 90, 90, 90, 100, 60]
+    for t, lap, v in zip(times, laps, speeds, strict=True):
+        stats.add({"hud": {"lap": lap, "speed": v}, "reward_info": {"off_road": v == 120}}, t)
+    out = stats.fields()
+    # lap 1 believed at t=3 (second reading), lap 2 at t=41, lap 3 at t=76
+    assert out["laps"] == 2
+    assert out["lap_times"] == [38.0, 35.0]
+    assert out["max_speed_kmh"] == 120
+    assert out["mean_speed_kmh"] == round(790 / 11, 1)
+    assert out["off_road_steps"] == 1
+
+
+def test_hud_stats_say_nothing_without_a_hud() -> None:
+    from pixeldrive.play_screen import HudStats
+
+    stats = HudStats()
+    stats.add({"hud": {}, "reward_info": {}}, 0.0)
+    assert stats.fields() == {"laps": None, "lap_times": None, "max_speed_kmh": None,
+                              "mean_speed_kmh": None, "off_road_steps": None}
