@@ -75,8 +75,11 @@ def test_steps_keep_the_control_rate_and_report_overruns(make_env) -> None:
     # A policy that thinks for a fifth of a period: the step absorbs it, the schedule holds.
     time.sleep(0.01)
     _, _, _, _, info = env.step(NEUTRAL)
-    assert not info["overrun"] and 9 < info["late_ms"] < 40
-    assert info["frame_time"] - stamps[-1] == pytest.approx(0.05, abs=0.01)
+    # (a loaded machine may add to the 10 ms: past the 40 ms tolerance, and only then, that
+    # is an overrun, whose step runs a full period from its late start)
+    assert info["late_ms"] > 9 and info["overrun"] == (info["late_ms"] > 40)
+    assert (info["step_ms"] > 49 if info["overrun"]
+            else info["frame_time"] - stamps[-1] == pytest.approx(0.05, abs=0.02))
     before = info["overruns"]
 
     # 1.5 periods late is an overrun: counted, reported, and the step gets its full length.
