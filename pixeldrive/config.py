@@ -17,12 +17,12 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from .agents.registry import ALGORITHMS, PRESETS, algorithm
+from .agents.rules import fail
 from .validation import ConfigError, set_dotted, validate_model  # callers import them here too
 
-DISCRETE_ALGORITHMS = ("dqn", "ddqn", "d3qn")
-CONTINUOUS_ALGORITHMS = ("ddpg", "td3")
-PRESETS = ("dqn", "ddqn", "d3qn", "ddpg", "td3", "ddpg-state", "td3-imitation")
-DEFAULT_PRESET = "d3qn"
+DISCRETE_ALGORITHMS = tuple(name for name, spec in ALGORITHMS.items() if spec.discrete)
+CONTINUOUS_ALGORITHMS = tuple(name for name, spec in ALGORITHMS.items() if not spec.discrete)
 MIN_PIXEL_SIZE = 56  # the Mnih encoder's receptive field
 
 
@@ -185,7 +185,7 @@ class TD3Config(_Strict):
 
 
 class TrainConfig(_Strict):
-    algorithm: Literal["dqn", "ddqn", "d3qn", "ddpg", "td3"]
+    algorithm: Literal[tuple(ALGORITHMS)]  # type: ignore[valid-type]  # agents/registry.py
     env: EnvConfig = Field(default_factory=EnvConfig)
     network: NetworkConfig = Field(default_factory=NetworkConfig)
     critic: NetworkConfig | None = None  # required by ddpg/td3: the critic's network
@@ -225,13 +225,10 @@ class TrainConfig(_Strict):
 
     @property
     def discrete(self) -> bool:
-        return self.algorithm in DISCRETE_ALGORITHMS
+        return algorithm(self.algorithm).discrete
 
     @model_validator(mode="after")
     def _consistent(self) -> TrainConfig:
-        def fail(field: str, why: str) -> None:
-            raise ValueError(f"{field}: {why}")
-
         for name, opt in (("optimizer", self.optimizer), ("actor_optimizer", self.actor_optimizer),
                           ("critic_optimizer", self.critic_optimizer)):
             if opt is not None and opt.decay_steps is not None:
@@ -244,57 +241,10 @@ class TrainConfig(_Strict):
         if self.env.grid_share and self.env.start == "grid":
             fail("env.grid_share", "every reset is on the grid already with env.start 'grid'; "
                  "set env.start: random or remove grid_share")
-        if self.discrete and self.demonstrations and self.demonstrations.bc_weight:
-            fail("demonstrations.bc_weight", f"cloning during RL is for ddpg/td3; {self.algorithm} "
-                 "imitates through its margin loss in pretraining")
         if self.critic is not None and self.critic.brake_releases_throttle:
             fail("critic.brake_releases_throttle", "the actor's pedals; set it under network")
-        if self.discrete:
-            if self.network.brake_releases_throttle:
-                fail("network.brake_releases_throttle", f"for ddpg/td3's actor; {self.algorithm}"
-                     " picks from env.discrete's actions")
-            if self.critic is not None:
-                fail("critic", f"{self.algorithm} has no critic network; remove the section")
-            if self.strategy.method != "epsilon_greedy":
-                fail("strategy.method", f"{self.strategy.method} noise is for continuous "
-                     f"actions; {self.algorithm} needs epsilon_greedy")
-            if self.strategy.epsilon > 1:
-                fail("strategy.epsilon", "epsilon-greedy takes a probability, at most 1")
-            if self.strategy.random_brake is not None and self.env.discrete.brake < 2:
-                fail("strategy.random_brake", "env.discrete has one brake level; nothing to weigh")
-            if self.actor_optimizer or self.critic_optimizer:
-                fail("actor_optimizer", f"{self.algorithm} takes `optimizer`, not actor/critic ones")
-            if self.strategy.random_start:
-                fail("strategy.random_start", f"{self.algorithm}'s epsilon-greedy already acts "
-                     "at random at the start (epsilon 1)")
-            if self.strategy.brake_pulse is not None:
-                fail("strategy.brake_pulse", "pulses the brake of continuous controls; for "
-                     f"{self.algorithm} weigh its random actions with strategy.random_brake")
-            if self.saturation_penalty:
-                fail("saturation_penalty", f"{self.algorithm} has no actor to saturate")
-            if self.algorithm == "d3qn" and not self.network.dueling:
-                fail("network.dueling", "d3qn is the dueling double DQN: dueling must be true")
-            if self.target_update_interval is None and self.soft_target_update_rate is None:
-                fail("target_update_interval", "set it or soft_target_update_rate")
-        else:
-            if self.critic is None:
-                fail("critic", f"{self.algorithm} needs a critic network section")
-            if self.strategy.method == "epsilon_greedy":
-                fail("strategy.method", f"epsilon_greedy picks discrete actions; {self.algorithm} "
-                     "needs ornstein_uhlenbeck or gaussian")
-            if self.optimizer is not None:
-                fail("optimizer", f"{self.algorithm} takes actor_optimizer and critic_optimizer")
-            if self.strategy.random_brake is not None and not self.strategy.random_start:
-                fail("strategy.random_brake", "weighs random actions: for "
-                     f"{self.algorithm} those of strategy.random_start (set it true), or set "
-                     "the brake noise's mu instead")
-            if self.strategy.random_hold is not None:
-                fail("strategy.random_hold", "holds epsilon-greedy's random actions; "
-                     f"{self.algorithm}'s OU noise is already correlated in time")
-            if self.network.dueling:
-                fail("network.dueling", "dueling heads are for the DQN family")
-            if self.soft_target_update_rate is None and self.target_update_interval is None:
-                fail("soft_target_update_rate", "set it (e.g. 0.005) or target_update_interval")
+        for rule in algorithm(self.algorithm).rules:
+            rule(self)
         if self.env.obs_type == "pixels" and self.env.size < MIN_PIXEL_SIZE:
             fail("env.size", f"{self.env.size}px frames are smaller than the CNN's receptive "
                  f"field; use at least {MIN_PIXEL_SIZE}")

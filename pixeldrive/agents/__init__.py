@@ -1,17 +1,36 @@
-"""Agents: DQN (plain, Double, Dueling Double), DDPG and TD3, with shared replay and exploration."""
+"""Agents: DQN (plain, Double, Dueling Double), DDPG and TD3, with shared replay and exploration.
+
+The agent classes load on first use, so `agents.registry` (what `config.py` validates against)
+imports without torch."""
 
 from __future__ import annotations
 
-import numpy as np
-import torch
+from typing import TYPE_CHECKING, Any
 
-from ..config import TrainConfig
-from .base import Agent
-from .ddpg import DDPGAgent
-from .dqn import DQNAgent
-from .td3 import TD3Agent
+from .registry import ALGORITHMS, AlgorithmSpec, algorithm
 
-__all__ = ["Agent", "DDPGAgent", "DQNAgent", "TD3Agent", "make_agent"]
+if TYPE_CHECKING:
+    import numpy as np
+    import torch
+
+    from ..config import TrainConfig
+    from .base import Agent
+    from .ddpg import DDPGAgent
+    from .dqn import DQNAgent
+    from .td3 import TD3Agent
+
+__all__ = ["ALGORITHMS", "Agent", "AlgorithmSpec", "DDPGAgent", "DQNAgent", "TD3Agent",
+           "algorithm", "make_agent"]
+
+_LAZY = {"Agent": "base", "DDPGAgent": "ddpg", "DQNAgent": "dqn", "TD3Agent": "td3"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def make_agent(
@@ -21,10 +40,10 @@ def make_agent(
     device: str | torch.device = "cpu",
     rng: np.random.Generator | None = None,
 ) -> Agent:
-    """The agent a config asks for; `n_actions` is required by the DQN family."""
-    if cfg.discrete:
+    """The agent a config asks for; `n_actions` is required by the discrete (DQN) family."""
+    spec = algorithm(cfg.algorithm)
+    if spec.discrete:
         if n_actions is None:
             raise ValueError(f"{cfg.algorithm} needs a discrete action count")
-        return DQNAgent(cfg, obs_shape, n_actions, device, rng)
-    cls = TD3Agent if cfg.algorithm == "td3" else DDPGAgent
-    return cls(cfg, obs_shape, device, rng)
+        return spec.agent_class()(cfg, obs_shape, n_actions, device, rng)
+    return spec.agent_class()(cfg, obs_shape, device, rng)

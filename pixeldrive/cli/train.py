@@ -7,6 +7,7 @@ import json
 import time
 from pathlib import Path
 
+from ..agents.registry import DEFAULT_PRESET, PRESETS
 from .common import HelpFormatter, console, set_threads, threads_arg, track_arg
 
 
@@ -41,9 +42,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--source", help="sim, or gym:ENV_ID (e.g. gym:CarRacing-v3); "
                    "default: the config's env.source (sim)")
     p.add_argument("--config", default=None,
-                   help="a preset (dqn, ddqn, d3qn, ddpg, td3, ddpg-state, td3-imitation) or a "
-                   "YAML file; "
-                   "default: d3qn")
+                   help=f"a preset ({', '.join(PRESETS)}) or a YAML file; "
+                   f"default: {DEFAULT_PRESET}")
     p.add_argument("--steps", type=int, help="env-step budget (default: the config's "
                    "total_steps, 300,000 in the from-scratch presets)")
     p.add_argument("--seed", type=int, help="seed of the run: weights, exploration, track "
@@ -211,7 +211,7 @@ def _encoder_arithmetic(agent) -> str:
 
 
 def run_train(args: argparse.Namespace) -> int:
-    from ..config import DEFAULT_PRESET, apply_overrides, load_config
+    from ..config import apply_overrides, load_config
     from ..train import Trainer, load_run_config
 
     if args.resume:
