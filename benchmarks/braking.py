@@ -28,6 +28,7 @@ import torch
 
 from pixeldrive.checkpoint import CheckpointError, atomic_write_text
 from pixeldrive.envs.factory import make_env
+from pixeldrive.episodes import run_episode
 from pixeldrive.policy import load_agent
 from pixeldrive.sim import Expert
 from pixeldrive.sim.seeds import parse_seed_list
@@ -37,21 +38,23 @@ THROTTLE_ON = 0.5  # braking with the throttle above this counts as braking on t
 
 
 def drive(env, agent, track_seed: int, tail: int) -> dict[str, Any]:
-    obs, info = env.reset(seed=0, options={"track_seed": track_seed})
     race = env.unwrapped
-    expert = Expert(race.sim.track)
+    expert: list[Expert] = []  # made once the reset has chosen the track
     steps: list[dict[str, float]] = []
-    done = False
-    while not done:
+
+    def act(obs: np.ndarray) -> np.ndarray:
         sim = race.sim
         action = np.asarray(agent.act(obs, explore=False), dtype=np.float64)
         at = int(sim.s / sim.track.ds) % sim.track.n
-        _, expert_accel, expert_brake = expert.act(sim)
-        steps.append({"s": sim.s, "speed": sim.car.speed, "target_speed": float(expert.profile[at]),
+        _, expert_accel, expert_brake = expert[0].act(sim)
+        steps.append({"s": sim.s, "speed": sim.car.speed,
+                      "target_speed": float(expert[0].profile[at]),
                       "steer": action[0], "accel": action[1], "brake": action[2],
                       "expert_accel": expert_accel, "expert_brake": expert_brake})
-        obs, _, term, trunc, info = env.step(action.astype(np.float32))
-        done = term or trunc
+        return action.astype(np.float32)
+
+    info = run_episode(env, act, seed=0, options={"track_seed": track_seed},
+                       on_reset=lambda obs, info: expert.append(Expert(race.sim.track))).info
     brake = np.array([s["brake"] for s in steps])
     accel = np.array([s["accel"] for s in steps])
     return {"track_seed": track_seed, "termination": info.get("termination"),

@@ -28,6 +28,7 @@ from host import host
 import pixeldrive  # noqa: F401  (registers Race-v0)
 from pixeldrive.data import RAW_FRAME_BYTES, Dataset, record, sim_controller, writer_for_env
 from pixeldrive.envs.dataset import DatasetReplayEnv
+from pixeldrive.episodes import run_episode
 
 
 def best_of(fn, repeats: int) -> float:
@@ -62,11 +63,7 @@ def measure_dataset(root: Path, episodes: int, steps: int, repeats: int) -> dict
     def replay():
         env = DatasetReplayEnv(ds)
         for pos in range(len(ds)):
-            env.reset(options={"episode": pos})
-            done = False
-            while not done:
-                _, _, term, trunc, _ = env.step(None)
-                done = term or trunc
+            run_episode(env, lambda obs: None, options={"episode": pos})
 
     read_s = best_of(read_frames, repeats)
     steps_s = best_of(read_steps, 1)

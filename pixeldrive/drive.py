@@ -4,35 +4,16 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import cv2
-import gymnasium as gym
 import numpy as np
 
 from .envs.race import RaceEnv
+from .episodes import EpisodeStats, run_episodes
 from .sim import Expert
 
 CONTROLLERS = ("expert", "random", "zero")
-
-
-@dataclass
-class EpisodeStats:
-    episode: int
-    track_seed: int | str
-    steps: int
-    sim_time: float
-    laps_done: float
-    lap_time: float | None
-    mean_speed: float
-    max_speed: float
-    total_reward: float
-    off_track: bool
-    termination: str | None
-
-    def as_dict(self) -> dict:
-        return asdict(self)
 
 
 class VideoWriter:
@@ -81,35 +62,6 @@ def make_controller(name: str, env: RaceEnv, seed: int | None
     raise ValueError(f"unknown controller {name!r}; choose one of {CONTROLLERS}")
 
 
-def run_episodes(env: gym.Env, act: Callable[[np.ndarray], object], episodes: int,
-                 seed: int | None = None, video: VideoWriter | None = None,
-                 on_episode: Callable[[EpisodeStats], None] | None = None) -> list[EpisodeStats]:
-    """Run `episodes` episodes with `act`, optionally recording `render()` frames."""
-    results = []
-    for ep in range(episodes):
-        obs, info = env.reset(seed=None if seed is None else seed + ep)
-        speeds, total, done = [], 0.0, False
-        off = False
-        while not done:
-            if video is not None:
-                video.write(env.render())
-            obs, reward, terminated, truncated, info = env.step(act(obs))
-            total += reward
-            speeds.append(info["speed"])
-            off = off or info["off_track"]
-            done = terminated or truncated
-        stats = EpisodeStats(
-            episode=ep, track_seed=info["track_seed"], steps=info["steps"], sim_time=info["time"],
-            laps_done=info["laps_done"],
-            lap_time=info["lap_times"][0] if info["lap_times"] else None,
-            mean_speed=float(np.mean(speeds)), max_speed=float(np.max(speeds)),
-            total_reward=total, off_track=off, termination=info["termination"])
-        results.append(stats)
-        if on_episode:
-            on_episode(stats)
-    return results
-
-
 def sim_demo(controller: str = "expert", episodes: int = 1, video: str | None = None,
              track_seed: int | str = 0, difficulty: str = "normal", camera: str = "chase",
              seed: int | None = 0, laps: int = 1, max_steps: int = 3000,
@@ -120,7 +72,8 @@ def sim_demo(controller: str = "expert", episodes: int = 1, video: str | None = 
     act = make_controller(controller, env, seed)
     writer = VideoWriter(video, env.metadata["render_fps"], env.render_size) if video else None
     try:
-        results = run_episodes(env, act, episodes, seed=seed, video=writer, on_episode=on_episode)
+        results = run_episodes(env, act, episodes, seed=seed, on_episode=on_episode,
+                               on_frame=writer.write if writer else None)
     except BaseException:
         if writer:
             writer.close(keep=writer.frames > 0)

@@ -9,6 +9,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from .episodes import run_episode
 from .sim import expert_lap, get_track
 from .sim.track import mirrored_base
 
@@ -42,20 +43,12 @@ def evaluate(env: gym.Env, act: Callable[[np.ndarray], Any], episodes: int,
     rows = []
     for i in range(episodes):
         options = {"track_seed": track_seeds[i % len(track_seeds)]} if track_seeds else None
-        obs, info = env.reset(seed=seed + i, options=options)
-        total, speeds, ever_off, done = 0.0, [], False, False
-        while not done:
-            obs, r, term, trunc, info = env.step(act(obs))
-            total += float(r)
-            speeds.append(float(info.get("speed", 0.0)))
-            ever_off |= bool(info.get("off_track", False))
-            done = term or trunc
-        row = {"track_seed": info.get("track_seed"), "return": total,
-               "progress": float(info.get("laps_done", 0.0)),
-               "lap_completed": bool(info.get("lap", 0) >= 1 and not ever_off),
-               "mean_speed": float(np.mean(speeds)) if speeds else 0.0,
-               "off_track": ever_off, "steps": int(info.get("steps", len(speeds))),
-               "termination": info.get("termination")}
+        st = run_episode(env, act, episode=i, seed=seed + i, options=options)
+        info = st.info
+        row = {"track_seed": st.track_seed, "return": st.total_reward,
+               "progress": float(info.get("laps_done", 0.0)), "lap_completed": st.lap_completed,
+               "mean_speed": st.mean_speed or 0.0, "off_track": st.off_track,
+               "steps": int(info.get("steps", st.steps)), "termination": st.termination}
         if row["track_seed"] is not None and "speed" in info:
             ref = expert_mean_speed(row["track_seed"], difficulty, action_repeat)
             row["speed_vs_expert"] = row["mean_speed"] / ref if ref > 0 else 0.0

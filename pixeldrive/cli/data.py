@@ -252,28 +252,28 @@ def run_record(args: argparse.Namespace) -> int:
 def run_replay(args: argparse.Namespace) -> int:
     from ..drive import VideoWriter
     from ..envs.dataset import DatasetReplayEnv
+    from ..episodes import run_episode
 
     env = DatasetReplayEnv(args.dataset, episodes=args.episodes,
                            render_mode="rgb_array" if args.video else None)
-    video = None
+    video: VideoWriter | None = None
+
+    def open_video(obs: np.ndarray, info: dict) -> None:
+        nonlocal video
+        if args.video and video is None:
+            frame = env.render()
+            video = VideoWriter(args.video, env.metadata["render_fps"],
+                                (frame.shape[1], frame.shape[0]))
+
+    def write_frame(frame: np.ndarray) -> None:
+        if video is not None:
+            video.write(frame)
+
     try:
         for pos in env.episodes:
-            obs, info = env.reset(options={"episode": pos})
-            if args.video and video is None:
-                frame = env.render()
-                video = VideoWriter(args.video, env.metadata["render_fps"],
-                                    (frame.shape[1], frame.shape[0]))
-            total, speeds, steps, done = 0.0, [], 0, False
-            while not done:
-                if video is not None:
-                    video.write(env.render())
-                obs, reward, terminated, truncated, info = env.step(None)
-                total += reward
-                steps += 1
-                if "speed" in info:
-                    speeds.append(info["speed"])
-                done = terminated or truncated
-            _show_episode(args, env.episode.index, steps, total, info, speeds)
+            st = run_episode(env, lambda obs: None, options={"episode": pos},
+                             on_reset=open_video, on_frame=write_frame if args.video else None)
+            _show_episode(args, env.episode.index, st.steps, st.total_reward, st.info, st.speeds)
     except BaseException:
         if video is not None:
             video.close(keep=False)

@@ -342,8 +342,9 @@ def run_play(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise ValueError(f"--episodes must be at least 1 with --source sim, got {args.episodes} "
                          "(0, until Ctrl-C, is for --source screen)")
-    from ..drive import VideoWriter, run_episodes
+    from ..drive import VideoWriter
     from ..envs.factory import make_env
+    from ..episodes import run_episodes
     from ..policy import load_agent
 
     set_threads(args.torch_threads)
@@ -357,7 +358,7 @@ def run_play(args: argparse.Namespace) -> int:
         writer = VideoWriter(args.video, env.metadata.get("render_fps", 10), size)
     try:
         for st in run_episodes(env, lambda obs: agent.act(obs, explore=False),
-                               args.episodes, seed=0, video=writer):
+                               args.episodes, seed=0, on_frame=writer.write if writer else None):
             lap = f"{st.lap_time:.1f} s" if st.lap_time is not None else "—"
             console.print(f"episode {st.episode}: track {st.track_seed}  lap {lap}  progress "
                           f"{st.laps_done:.2f} laps  mean speed {st.mean_speed * 3.6:.0f} km/h  "

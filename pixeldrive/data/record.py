@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from ..episodes import EpisodeStats, Step, run_episode
 from .format import spec_dict
 from .writer import DatasetWriter, EpisodeSummary
 
@@ -99,6 +100,47 @@ class _Frames:
         return o[-1] if self.stack > 1 else o
 
 
+class _EpisodeRecorder:
+    """One episode's steps into the writer: the stored action is the label's answer, taken
+    before the step, and the executed one is the controller's."""
+
+    def __init__(self, env: gym.Env, writer: DatasetWriter, controller: Controller,
+                 label: Controller | None, table: np.ndarray | None, stack: int, raw: bool,
+                 episode: int, seed: int | None, meta: Mapping[str, Any],
+                 on_step: Callable[[int, int], None] | None) -> None:
+        self.env, self.writer, self.controller, self.label = env, writer, controller, label
+        self.table, self.raw, self.frames = table, raw, _Frames(stack)
+        self.episode, self.seed, self.meta, self.on_step = episode, seed, meta, on_step
+        self.stored: Any = None
+
+    def act(self, obs: Any) -> Any:
+        action = self.controller(obs)
+        self.stored = action if self.label is None else self.label(obs)
+        return action
+
+    def begin(self, obs: Any, info: Mapping[str, Any]) -> None:
+        self.writer.begin_episode(self.frames.first(obs), info,
+                                  raw=self.env.render() if self.raw else None, seed=self.seed,
+                                  meta=self.meta)
+        reset = getattr(self.controller, "reset", None)
+        if callable(reset):
+            reset()
+
+    def add(self, step: Step, _: EpisodeStats) -> None:
+        if self.table is not None:
+            index = int(self.stored)
+            controls = self.table[index]
+        else:
+            index = None
+            box = self.env.action_space
+            controls = np.clip(np.asarray(self.stored, np.float32), box.low, box.high)
+        self.writer.add_step(controls, step.reward, step.terminated, step.truncated,
+                             self.frames.next(step.obs), step.info,
+                             raw=self.env.render() if self.raw else None, action_index=index)
+        if self.on_step:
+            self.on_step(self.episode, step.index)
+
+
 def record(env: gym.Env, controller: Controller, episodes: int, writer: DatasetWriter, *,
            seed: int | None = None, raw: bool = False, options: Mapping[str, Any] | None = None,
            meta: Mapping[str, Any] | None = None, label: Controller | None = None,
@@ -127,37 +169,16 @@ def record(env: gym.Env, controller: Controller, episodes: int, writer: DatasetW
         raise ValueError(f"the env gives {stack} × {shape} observations, the dataset holds "
                          f"{writer.stack} × {writer.frame_shape}")
     table, _ = _discrete_table(env)
-    box = env.action_space if table is None else None
     # per episode too: episodes appended later may come from an env made with other arguments
     meta = {**dict(meta or {}), "env_spec": spec_dict(env.spec)}
     done: list[EpisodeSummary] = []
-    reset = getattr(controller, "reset", None)
     for k in range(episodes):
         ep_seed = None if seed is None else seed + k
-        obs, info = env.reset(seed=ep_seed, options=dict(options) if options else None)
-        frames = _Frames(stack)
-        writer.begin_episode(frames.first(obs), info, raw=env.render() if raw else None,
-                             seed=ep_seed, meta=meta)
+        episode = _EpisodeRecorder(env, writer, controller, label, table, stack, raw, k,
+                                   ep_seed, meta, on_step)
         try:
-            if callable(reset):
-                reset()
-            steps, finished = 0, False
-            while not finished:
-                action = controller(obs)
-                stored = action if label is None else label(obs)
-                if table is not None:
-                    index = int(stored)
-                    controls = table[index]
-                else:
-                    index = None
-                    controls = np.clip(np.asarray(stored, np.float32), box.low, box.high)
-                obs, reward, terminated, truncated, info = env.step(action)
-                writer.add_step(controls, reward, terminated, truncated, frames.next(obs), info,
-                                raw=env.render() if raw else None, action_index=index)
-                steps += 1
-                finished = bool(terminated or truncated)
-                if on_step:
-                    on_step(k, steps)
+            run_episode(env, episode.act, episode=k, seed=ep_seed, options=options,
+                        on_reset=episode.begin, on_step=episode.add)
             summary = writer.end_episode()
         except BaseException:
             writer.abort_episode()
