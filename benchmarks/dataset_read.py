@@ -26,7 +26,8 @@ import numpy as np
 from host import host
 
 import pixeldrive  # noqa: F401  (registers Race-v0)
-from pixeldrive.data import RAW_FRAME_BYTES, Dataset, record, sim_controller, writer_for_env
+from pixeldrive.controllers import sim_controller
+from pixeldrive.data import RAW_FRAME_BYTES, Dataset, record, writer_for_env
 from pixeldrive.envs.dataset import DatasetReplayEnv
 from pixeldrive.episodes import run_episode
 

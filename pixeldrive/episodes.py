@@ -16,7 +16,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-Act = Callable[[Any], Any]
+# the action function every driver is: a policy, a scripted controller, a person's keys
+Controller = Callable[[Any], Any]
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,7 +104,7 @@ class EpisodeStats:
                 "termination": self.termination}
 
 
-def run_episode(env: gym.Env, act: Act, *, episode: int = 0, seed: int | None = None,
+def run_episode(env: gym.Env, act: Controller, *, episode: int = 0, seed: int | None = None,
                 options: Mapping[str, Any] | None = None,
                 on_reset: Callable[[Any, Mapping[str, Any]], None] | None = None,
                 on_frame: Callable[[np.ndarray], None] | None = None,
@@ -142,7 +143,7 @@ def run_episode(env: gym.Env, act: Act, *, episode: int = 0, seed: int | None = 
     return stats
 
 
-def run_episodes(env: gym.Env, act: Act, episodes: int, *, seed: int | None = None,
+def run_episodes(env: gym.Env, act: Controller, episodes: int, *, seed: int | None = None,
                  on_episode: Callable[[EpisodeStats], None] | None = None,
                  **kwargs: Any) -> list[EpisodeStats]:
     """`episodes` episodes of `run_episode`, episode k reset with `seed + k` when a seed is

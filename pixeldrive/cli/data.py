@@ -164,7 +164,7 @@ def _labeller(args: argparse.Namespace, env, agent_cfg):
     """The controller whose answers are stored (--label), as an action of `env`, or None."""
     if args.label is None:
         return None
-    from ..data import sim_controller
+    from ..controllers import sim_controller
 
     expert = sim_controller(args.label, env, args.seed)
     if agent_cfg is not None and agent_cfg.discrete:
@@ -177,7 +177,8 @@ def run_record(args: argparse.Namespace) -> int:
 
     import pixeldrive  # noqa: F401  (registers Race-v0)
 
-    from ..data import record, sim_controller, writer_for_env
+    from ..controllers import sim_controller
+    from ..data import record, writer_for_env
 
     if args.episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
@@ -250,9 +251,9 @@ def run_record(args: argparse.Namespace) -> int:
 
 
 def run_replay(args: argparse.Namespace) -> int:
-    from ..drive import VideoWriter
     from ..envs.dataset import DatasetReplayEnv
     from ..episodes import run_episode
+    from ..video import VideoWriter
 
     env = DatasetReplayEnv(args.dataset, episodes=args.episodes,
                            render_mode="rgb_array" if args.video else None)

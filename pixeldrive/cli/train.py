@@ -342,10 +342,10 @@ def run_play(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise ValueError(f"--episodes must be at least 1 with --source sim, got {args.episodes} "
                          "(0, until Ctrl-C, is for --source screen)")
-    from ..drive import VideoWriter
     from ..envs.factory import make_env
     from ..episodes import run_episodes
     from ..policy import load_agent
+    from ..video import VideoWriter
 
     set_threads(args.torch_threads)
     cfg, agent, ckpt = load_agent(args.checkpoint, args.device)

@@ -3,7 +3,7 @@
 The source is any env whose observations are gray frame stacks (stack, H, W) uint8 under the
 Race-v0 convention (the reset frame repeated, one new frame per step); the controller is any
 callable ``controller(obs) -> action``, the project's action-function convention (the
-scripted drivers of `pixeldrive.drive.make_controller`, a trained agent's greedy policy), so
+scripted drivers of `pixeldrive.controllers`, a trained agent's greedy policy), so
 the sim with a scripted driver, the screen with a keyboard or an agent all plug in the same
 way.
 """
@@ -18,18 +18,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..episodes import EpisodeStats, Step, run_episode
+from ..episodes import Controller, EpisodeStats, Step, run_episode
 from .format import spec_dict
 from .writer import DatasetWriter, EpisodeSummary
-
-Controller = Callable[[np.ndarray], Any]
-
-
-def sim_controller(name: str, env: gym.Env, seed: int | None = None) -> Controller:
-    """A scripted sim driver ("expert", "random", "zero") as a `Controller`."""
-    from ..drive import make_controller
-
-    return make_controller(name, env.unwrapped, seed)
 
 
 def _frame_layout(space: gym.Space) -> tuple[int, tuple[int, int]]:

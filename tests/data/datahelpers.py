@@ -4,7 +4,8 @@ import gymnasium as gym
 import numpy as np
 
 import pixeldrive  # noqa: F401  (registers Race-v0)
-from pixeldrive.data import record, sim_controller, writer_for_env
+from pixeldrive.controllers import sim_controller
+from pixeldrive.data import record, writer_for_env
 
 
 class Capture(gym.Wrapper):

@@ -7,7 +7,8 @@ import pytest
 import torch
 
 from pixeldrive.config import load_config
-from pixeldrive.data import record, sim_controller, writer_for_env
+from pixeldrive.controllers import sim_controller
+from pixeldrive.data import record, writer_for_env
 from pixeldrive.demos import action_agreement, demo_memory, load_demonstrations, pretrain
 from pixeldrive.envs import RaceEnv
 from pixeldrive.envs.factory import make_env
