@@ -10,7 +10,7 @@ from collections.abc import Callable
 from typing import Any
 
 from .base import DEFAULT_MAX_STEER_RATE, Actuator
-from .controls import Controls, ControlsLike
+from .controls import ACTION_HIGH, ACTION_LOW, Controls, ControlsLike
 from .errors import (
     ActuatorClosedError,
     ActuatorError,
@@ -50,6 +50,8 @@ def make_actuator(name: str, /, **kwargs: Any) -> Actuator:
 
 
 __all__ = [
+    "ACTION_HIGH",
+    "ACTION_LOW",
     "BACKENDS",
     "DEFAULT_MAX_STEER_RATE",
     "Actuator",

@@ -15,6 +15,9 @@ _BOUNDS: dict[str, tuple[float, float]] = {
     "accel": (0.0, 1.0),
     "brake": (0.0, 1.0),
 }
+# The same bounds as arrays in `as_array` order: the action space of every env and agent.
+ACTION_LOW = np.array([low for low, _ in _BOUNDS.values()], np.float32)
+ACTION_HIGH = np.array([high for _, high in _BOUNDS.values()], np.float32)
 
 
 def _as_finite_float(name: str, value: object) -> float:

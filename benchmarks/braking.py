@@ -26,10 +26,11 @@ from typing import Any
 import numpy as np
 import torch
 
-from pixeldrive.checkpoint import CheckpointError, atomic_write_text
+from pixeldrive.checkpoint import CheckpointError
 from pixeldrive.envs.factory import make_env
 from pixeldrive.episodes import run_episode
-from pixeldrive.policy import load_agent
+from pixeldrive.fileio import atomic_write_text
+from pixeldrive.saved import load_agent
 from pixeldrive.sim import Expert
 from pixeldrive.sim.seeds import parse_seed_list
 

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import yaml
 
-from pixeldrive.checkpoint import atomic_write_text
 from pixeldrive.config import load_config
+from pixeldrive.fileio import atomic_write_text
 from pixeldrive.report import eval_curve
 from pixeldrive.train import Trainer
 

@@ -29,9 +29,9 @@ from pathlib import Path
 
 from host import host
 
-from pixeldrive.checkpoint import atomic_write_text
 from pixeldrive.cli import main as cli
 from pixeldrive.data import Dataset
+from pixeldrive.fileio import atomic_write_text
 
 
 def run(argv: list[str]) -> None:

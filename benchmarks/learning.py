@@ -49,11 +49,11 @@ from typing import Any
 
 import torch
 
-from pixeldrive.checkpoint import CheckpointError, atomic_write_text, read_meta, resolve_checkpoint
+from pixeldrive.checkpoint import CheckpointError, read_meta, resolve_checkpoint
 from pixeldrive.cli.train import progress_printer
-from pixeldrive.report import read_jsonl
+from pixeldrive.fileio import atomic_write_text, read_jsonl, truncate_jsonl
 from pixeldrive.sim.seeds import parse_seed_list
-from pixeldrive.train import Trainer, load_run_config, truncate_jsonl
+from pixeldrive.train import Trainer, load_run_config
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from host import host  # noqa: E402

@@ -22,12 +22,11 @@ from learning_common import (
     train_config,
 )
 
-from pixeldrive.checkpoint import atomic_write_text
 from pixeldrive.config import set_dotted
 from pixeldrive.envs.factory import make_env
 from pixeldrive.envs.wrappers import RandomBrakeSampling
 from pixeldrive.evaluate import evaluate
-from pixeldrive.report import read_jsonl
+from pixeldrive.fileio import atomic_write_text, read_jsonl
 from pixeldrive.sim.seeds import parse_seed_list
 
 SB3_ENTRIES = {"sb3-dqn": ("DQN", "dqn", "stable-baselines3 DQN('CnnPolicy'), 1053 controls"),

@@ -25,6 +25,8 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from torch import nn
 
+from .fileio import atomic_write_text, fsync_dir
+
 FORMAT_VERSION = 1
 REPLACED_PREFIX = ".replaced-"  # a checkpoint being replaced by one of the same name
 
@@ -33,34 +35,11 @@ class CheckpointError(RuntimeError):
     """A checkpoint that cannot be loaded: names the path and what is wrong."""
 
 
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
 def _default_file_mode() -> int:
     """What `open()` would give a new file under the current umask."""
     mask = os.umask(0)
     os.umask(mask)
     return 0o666 & ~mask
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write `text` to `path` through a temporary file and a rename."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "w") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
 
 
 def _flatten_modules(modules: dict[str, nn.Module]) -> tuple[dict[str, torch.Tensor],
@@ -133,7 +112,7 @@ def save_checkpoint(directory: Path, name: str, modules: dict[str, nn.Module],
             shutil.rmtree(aside)
         os.rename(final, aside)
     os.rename(tmp, final)
-    _fsync_dir(directory)
+    fsync_dir(directory)
     atomic_write_text(directory / "latest", name + "\n")
     if aside.exists():
         shutil.rmtree(aside)

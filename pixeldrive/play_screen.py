@@ -185,7 +185,7 @@ def play_screen(game: str | GameProfile = "pixeldrive", *, checkpoint: str | Non
     if kind == "checkpoint":
         import torch
 
-        from .policy import load_agent
+        from .saved import load_agent
 
         if torch_threads:
             torch.set_num_threads(torch_threads)

@@ -9,19 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from .checkpoint import atomic_write_text
-
-
-def read_jsonl(path: Path) -> list[dict[str, Any]]:
-    rows = []
-    if path.exists():
-        for line in path.read_text().splitlines():
-            try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError:
-                break  # a torn last line after a hard kill
-    return rows
-
+from .fileio import atomic_write_text, read_jsonl
 
 CURVE_FIELDS = ("steps", "mean_progress", "lap_completion_rate", "speed_vs_expert",
                 "mean_return")

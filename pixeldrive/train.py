@@ -34,7 +34,6 @@ import yaml
 from .agents import Agent, make_agent
 from .agents.replay import ReplayMemory
 from .checkpoint import (
-    atomic_write_text,
     load_modules,
     load_optimizers,
     mark_best,
@@ -47,6 +46,7 @@ from .config import TrainConfig, dump_config, validate_config
 from .envs.factory import make_env
 from .envs.wrappers import mirror_action
 from .evaluate import eval_rank, evaluate
+from .fileio import atomic_write_text, truncate_jsonl
 from .sim.seeds import parse_seed_list
 from .stopping import StopFlag
 
@@ -76,21 +76,6 @@ def build_agent(cfg: TrainConfig, env, device: str) -> Agent:
     n_actions = int(env.action_space.n) if cfg.discrete else None
     return make_agent(cfg, env.observation_space.shape, n_actions, device,
                       np.random.default_rng([cfg.seed, 1]))
-
-
-def truncate_jsonl(path: Path, keep: Callable[[dict], bool]) -> None:
-    """Drop a torn last line (after kill -9) and lines past the checkpoint being resumed."""
-    if not path.exists():
-        return
-    rows = []
-    for line in path.read_text().splitlines():
-        try:
-            row = json.loads(line)
-        except json.JSONDecodeError:
-            break
-        if keep(row):
-            rows.append(line)
-    atomic_write_text(path, "".join(r + "\n" for r in rows))
 
 
 class Trainer:
@@ -255,7 +240,7 @@ class Trainer:
                                "total": cfg.evaluation_samples, "steps": c.steps,
                                "total_steps": cfg.total_steps})
         try:
-            result = evaluate(env, lambda o: self.agent.act(o, explore=False),
+            result = evaluate(env, self.agent.greedy(),
                               cfg.evaluation_samples,
                               self.eval_seeds if cfg.env.source == "sim" else None,
                               seed=10_000, difficulty=cfg.env.difficulty,

@@ -8,7 +8,7 @@ an agent only through `act`, `update`, `episode_start` and the state-dict method
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 import numpy as np
@@ -16,7 +16,7 @@ import torch
 from torch import nn
 
 from ..config import OptimizerConfig, TrainConfig
-from .replay import Batch
+from .batch import Batch
 
 
 def resolve_precision(precision: str, device: str | torch.device) -> str:
@@ -112,6 +112,11 @@ class Agent(ABC):
     @abstractmethod
     def act(self, obs: np.ndarray, explore: bool) -> Any:
         """An env action for one observation; with `explore`, the exploration strategy's."""
+
+    def greedy(self) -> Callable[[np.ndarray], Any]:
+        """The policy without exploration as an action function: what evaluation, play and
+        recording drive with."""
+        return lambda obs: self.act(obs, explore=False)
 
     @abstractmethod
     def update(self, batch: Batch) -> dict[str, float]:

@@ -15,6 +15,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from pixeldrive.actuation import ACTION_HIGH, ACTION_LOW
 from pixeldrive.models import build_actor_critic
 from pixeldrive.models.heads import BRAKE, limit_throttle
 
@@ -29,13 +30,9 @@ from .base import (
     soft_update,
     td_loss,
 )
+from .batch import Batch
 from .exploration import EpsilonSchedule
 from .noise import BrakePulses, GaussianNoise, NoisyContinuousExploration, OrnsteinUhlenbeckNoise
-from .replay import Batch
-
-ACTION_LOW = np.array([-1.0, 0.0, 0.0], np.float32)
-ACTION_HIGH = np.array([1.0, 1.0, 1.0], np.float32)
-
 
 # tanh(3) = 0.995 and sigmoid(-3) = 0.047: past this the squashing passes almost no gradient
 SATURATION_AT = 3.0

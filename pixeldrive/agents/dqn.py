@@ -17,6 +17,7 @@ from torch import nn
 from pixeldrive.models import build_q_network
 
 from ..config import TrainConfig
+from ..envs.wrappers import brake_weights
 from .base import (
     Agent,
     batch_tensors,
@@ -27,8 +28,8 @@ from .base import (
     soft_update,
     td_loss,
 )
-from .exploration import EpsilonGreedy, EpsilonSchedule, brake_weights
-from .replay import Batch
+from .batch import Batch
+from .exploration import EpsilonGreedy, EpsilonSchedule
 
 
 class DQNAgent(Agent):

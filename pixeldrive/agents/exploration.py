@@ -130,24 +130,6 @@ class EpsilonSchedule:
         self.t = int(state["t"])
 
 
-def brake_weights(levels: tuple[int, int, int], random_brake: float) -> np.ndarray:
-    """Probabilities over a steer × accel × brake grid (brake fastest, as `DiscretizeControls`
-    orders it) under which a random action presses the brake with probability `random_brake`,
-    every brake level above 0 alike, and steer and accel stay uniform.
-
-    Uniform over the 1053 controls, a random action brakes 8 times in 9 at a mean of half
-    force, which outweighs the mean accel: a car driven at random stands still.
-    """
-    n_steer, n_accel, n_brake = levels
-    if not 0.0 <= random_brake <= 1.0:
-        raise ValueError(f"random_brake is a probability, got {random_brake}")
-    if n_brake < 2:
-        raise ValueError("random_brake needs at least two brake levels")
-    per_brake = np.full(n_brake, random_brake / (n_brake - 1))
-    per_brake[0] = 1.0 - random_brake
-    return np.tile(per_brake, n_steer * n_accel) / (n_steer * n_accel)
-
-
 class EpsilonGreedy:
     """With probability epsilon a random action (the greedy one included), else the greedy
     action. Random actions are uniform, or drawn from `weights` (one probability per action).

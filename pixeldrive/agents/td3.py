@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import torch
 
+from pixeldrive.actuation import ACTION_HIGH, ACTION_LOW
 from pixeldrive.models.heads import limit_throttle
 
 from .base import td_loss
-from .ddpg import ACTION_HIGH, ACTION_LOW, DDPGAgent
+from .ddpg import DDPGAgent
 
 
 class TD3Agent(DDPGAgent):

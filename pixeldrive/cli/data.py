@@ -188,7 +188,7 @@ def run_record(args: argparse.Namespace) -> int:
     view = {"camera": args.camera}
     agent_cfg = agent = None
     if args.checkpoint is not None:
-        from ..policy import greedy, load_agent
+        from ..saved import load_agent
 
         set_threads(args.threads)
         agent_cfg, agent, ckpt = load_agent(args.checkpoint)
@@ -235,7 +235,7 @@ def run_record(args: argparse.Namespace) -> int:
         try:
             with bar:
                 controller = (sim_controller(args.controller, env, args.seed) if agent is None
-                              else greedy(agent))
+                              else agent.greedy())
                 record(env, controller, args.episodes, label=_labeller(args, env, agent_cfg),
                        writer=writer, seed=args.seed, raw=args.raw, on_step=step, on_episode=done,
                        meta={"controller": args.controller, "checkpoint": args.checkpoint,

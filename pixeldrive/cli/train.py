@@ -258,7 +258,7 @@ def run_train(args: argparse.Namespace) -> int:
 def run_eval(args: argparse.Namespace) -> int:
     from ..envs.factory import make_env
     from ..evaluate import evaluate
-    from ..policy import greedy, load_agent
+    from ..saved import load_agent
     from ..sim.seeds import parse_seed_list
 
     if args.episodes is not None and args.episodes < 1:
@@ -281,7 +281,7 @@ def run_eval(args: argparse.Namespace) -> int:
                       f"{row['progress']:.2f}{pace}  return {row['return']:.1f}")
 
     try:
-        result = evaluate(env, greedy(agent), episodes,
+        result = evaluate(env, agent.greedy(), episodes,
                           seeds if cfg.env.source == "sim" else None,
                           difficulty=cfg.env.difficulty, action_repeat=cfg.env.action_repeat,
                           on_episode=show)
@@ -296,7 +296,7 @@ def run_eval(args: argparse.Namespace) -> int:
         raise
     result["checkpoint"] = str(ckpt)
     if args.out:
-        from ..checkpoint import atomic_write_text
+        from ..fileio import atomic_write_text
 
         atomic_write_text(Path(args.out), json.dumps(result, indent=1, allow_nan=False))
     if args.json:
@@ -317,9 +317,9 @@ def run_eval(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
-    from ..checkpoint import atomic_write_text
     from ..config import dump_config
-    from ..policy import export_policy
+    from ..fileio import atomic_write_text
+    from ..saved import export_policy
 
     cfg, ckpt = export_policy(args.checkpoint, args.out, args.name)
     out = Path(args.out)
@@ -344,7 +344,7 @@ def run_play(args: argparse.Namespace) -> int:
                          "(0, until Ctrl-C, is for --source screen)")
     from ..envs.factory import make_env
     from ..episodes import run_episodes
-    from ..policy import load_agent
+    from ..saved import load_agent
     from ..video import VideoWriter
 
     set_threads(args.torch_threads)
@@ -357,7 +357,7 @@ def run_play(args: argparse.Namespace) -> int:
         size = env.unwrapped.render_size
         writer = VideoWriter(args.video, env.metadata.get("render_fps", 10), size)
     try:
-        for st in run_episodes(env, lambda obs: agent.act(obs, explore=False),
+        for st in run_episodes(env, agent.greedy(),
                                args.episodes, seed=0, on_frame=writer.write if writer else None):
             lap = f"{st.lap_time:.1f} s" if st.lap_time is not None else "—"
             console.print(f"episode {st.episode}: track {st.track_seed}  lap {lap}  progress "

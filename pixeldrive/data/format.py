@@ -136,16 +136,6 @@ def read_manifest(root: Path) -> dict[str, Any]:
     return manifest
 
 
-def write_json_atomic(path: Path, data: Mapping[str, Any]) -> None:
-    tmp = path.with_name(f".{path.name}.partial")
-    with open(tmp, "w") as f:
-        json.dump(data, f, indent=2)
-        f.write("\n")
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
 def spec_dict(spec: Any) -> dict[str, Any] | None:
     """A gymnasium EnvSpec as a JSON object; kwargs that JSON cannot hold are written as text."""
     if spec is None:

@@ -19,6 +19,9 @@ from typing import Any
 import h5py
 import numpy as np
 
+from pixeldrive.actuation import ACTION_HIGH, ACTION_LOW
+
+from ..fileio import atomic_write_text
 from .format import (
     COMPRESSION,
     COMPRESSION_LEVEL,
@@ -37,7 +40,6 @@ from .format import (
     partial_name,
     read_manifest,
     utc_now,
-    write_json_atomic,
 )
 
 try:
@@ -45,8 +47,6 @@ try:
 except ImportError:  # Windows: one writer per dataset is then the user's to ensure
     fcntl = None
 
-ACTION_LOW = np.array([-1.0, 0.0, 0.0], np.float32)
-ACTION_HIGH = np.array([1.0, 1.0, 1.0], np.float32)
 
 
 @dataclass(frozen=True)
@@ -154,7 +154,7 @@ class DatasetWriter:
             for stale in partial_files(self.root):  # left by a killed writer; we hold the lock
                 stale.unlink()
             if force or not has_manifest:
-                write_json_atomic(self.root / MANIFEST, manifest)
+                atomic_write_text(self.root / MANIFEST, json.dumps(manifest, indent=2) + "\n")
         except BaseException:
             self._unlock()
             raise
@@ -213,10 +213,6 @@ class DatasetWriter:
         self.close()
 
     # -- episodes ---------------------------------------------------------------------------------
-    @property
-    def in_episode(self) -> bool:
-        return self._file is not None
-
     def begin_episode(self, frame: np.ndarray, info: Mapping[str, Any] | None = None, *,
                       raw: np.ndarray | None = None, timestamp: float | None = None,
                       seed: int | None = None, meta: Mapping[str, Any] | None = None) -> int:

@@ -16,12 +16,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from pixeldrive.actuation import ACTION_HIGH, ACTION_LOW
+
+from ..reward.formula import torcs_formula
 from ..sim import CAMERAS, DIFFICULTIES, Camera, CameraSpec, GroundTruth, RaceSim, get_scene
 from ..sim.world import RANGE_ANGLES_DEG, RANGE_MAX
 from .stack import FrameStacker
 
-ACTION_LOW = np.array([-1.0, 0.0, 0.0], np.float32)
-ACTION_HIGH = np.array([1.0, 1.0, 1.0], np.float32)
 REWARDS = ("torcs", "progress")
 STATE_FIELDS = ("angle", "track_pos", "speed_x", "speed_y", "yaw_rate") + tuple(
     f"range_{a}" for a in RANGE_ANGLES_DEG)
@@ -32,9 +33,8 @@ RewardFn = Callable[[GroundTruth, float], float]
 
 
 def torcs_reward(truth: GroundTruth, speed_unit: float) -> float:
-    """speed·cos(angle) − |speed·sin(angle)| − speed·|track_pos|, speed in `speed_unit`s."""
-    v = truth.speed / speed_unit
-    return v * math.cos(truth.angle) - abs(v * math.sin(truth.angle)) - v * abs(truth.track_pos)
+    """`torcs_formula` on the sim's ground truth, speed in `speed_unit`s."""
+    return torcs_formula(truth.speed / speed_unit, truth.angle, truth.track_pos)
 
 
 def validate_action(action: Any) -> tuple[float, float, float]:

@@ -60,7 +60,10 @@ class DiscretizeControls(gym.ActionWrapper):
 
 
 class Discretize1053(DiscretizeControls):
-    """`Discrete(1053)` = 13 steer × 9 accel × 9 brake levels (see `DiscretizeControls`)."""
+    """`Discrete(1053)` = 13 steer × 9 accel × 9 brake levels (see `DiscretizeControls`): the
+    1053-action DQN's space of the design, as a ready-made wrapper for users' own agents and
+    for third-party libraries (the SB3 comparison in `benchmarks/train_throughput.py`); the
+    Trainer builds the same grid from `env.discrete`."""
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env, 13, 9, 9)
@@ -115,7 +118,9 @@ class ControlDisturbance(gym.ActionWrapper):
 
 
 class WeightedDiscrete(spaces.Discrete):
-    """`Discrete(n)` whose `sample()` draws from given probabilities instead of uniformly."""
+    """`Discrete(n)` whose `sample()` draws from given probabilities instead of uniformly:
+    the action space `RandomBrakeSampling` gives an env, for libraries that explore by
+    sampling it."""
 
     def __init__(self, probabilities, seed: int | None = None) -> None:
         p = np.asarray(probabilities, np.float64)
@@ -130,15 +135,33 @@ class WeightedDiscrete(spaces.Discrete):
         return np.int64(self.np_random.choice(self.n, p=self.probabilities))
 
 
+def brake_weights(levels: tuple[int, int, int], random_brake: float) -> np.ndarray:
+    """Probabilities over a steer × accel × brake grid (brake fastest, as `DiscretizeControls`
+    orders it) under which a random action presses the brake with probability `random_brake`,
+    every brake level above 0 alike, and steer and accel stay uniform.
+
+    Uniform over the 1053 controls, a random action brakes 8 times in 9 at a mean of half
+    force, which outweighs the mean accel: a car driven at random stands still.
+    """
+    n_steer, n_accel, n_brake = levels
+    if not 0.0 <= random_brake <= 1.0:
+        raise ValueError(f"random_brake is a probability, got {random_brake}")
+    if n_brake < 2:
+        raise ValueError("random_brake needs at least two brake levels")
+    per_brake = np.full(n_brake, random_brake / (n_brake - 1))
+    per_brake[0] = 1.0 - random_brake
+    return np.tile(per_brake, n_steer * n_accel) / (n_steer * n_accel)
+
+
 class RandomBrakeSampling(gym.Wrapper):
     """The env's discrete control grid, with `action_space.sample()` braking at the rate
-    `random_brake` (see `agents.exploration.brake_weights`): for libraries that explore
-    through `action_space.sample()`, such as stable-baselines3's DQN."""
+    `random_brake` (see `brake_weights`): for libraries that explore
+    through `action_space.sample()`, such as stable-baselines3's DQN (`benchmarks/
+    learning_sb3.py` trains it this way); pixeldrive's own DQN weighs its random actions
+    itself (`strategy.random_brake`)."""
 
     def __init__(self, env: gym.Env, levels: tuple[int, int, int], random_brake: float,
                  seed: int | None = None) -> None:
-        from ..agents.exploration import brake_weights
-
         super().__init__(env)
         weights = brake_weights(levels, random_brake)
         if env.action_space != spaces.Discrete(len(weights)):

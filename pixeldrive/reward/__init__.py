@@ -5,14 +5,8 @@ be read off the picture. `RewardEstimator` is the entry point; `EstimatedReward`
 front of any gymnasium env that shows a picture.
 """
 
-from .estimator import (
-    FORMULAS,
-    SIM_SPEED_CALIBRATION,
-    Estimate,
-    RewardEstimator,
-    progress_formula,
-    torcs_formula,
-)
+from .estimator import SIM_SPEED_CALIBRATION, Estimate, RewardEstimator
+from .formula import FORMULAS, RewardFormula, progress_formula, torcs_formula
 from .geometry import SIM_CAR_BOX, SIM_CHASE, GroundGrid, PinholeCamera, PointsCamera, ViewMask
 from .lanes import LaneDetector, LaneEstimate, LaneSettings, RoadModel
 from .speed import PixelChangeSpeed, SpeedCalibration, SpeedEstimate, fit_linear
@@ -22,7 +16,8 @@ from .wrapper import EstimatedReward
 __all__ = [
     "FORMULAS", "SIM_CAR_BOX", "SIM_CHASE", "SIM_SPEED_CALIBRATION", "EstimatedReward",
     "Estimate", "GroundGrid", "LaneDetector", "LaneEstimate", "LaneSettings",
-    "PinholeCamera", "PixelChangeSpeed", "PointsCamera", "RewardEstimator", "RoadModel",
+    "PinholeCamera", "PixelChangeSpeed", "PointsCamera", "RewardEstimator", "RewardFormula",
+    "RoadModel",
     "SpeedCalibration", "SpeedEstimate", "SpeedometerReader", "ViewMask", "fit_linear",
     "progress_formula", "torcs_formula",
 ]

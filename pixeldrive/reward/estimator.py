@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
+from .formula import FORMULAS, RewardFormula
 from .geometry import SIM_CHASE, GroundCamera, PinholeCamera, PointsCamera, ViewMask, prepare
 from .lanes import LaneDetector, LaneEstimate, LaneSettings, RoadModel
 from .speed import CONTROL_DT, PixelChangeSpeed, SpeedCalibration, SpeedEstimate
@@ -27,22 +27,6 @@ from .speedometer import SpeedometerReader
 # 128 px): the flow is metric by construction, so its fit is close to the identity
 SIM_SPEED_CALIBRATION = SpeedCalibration(flow_scale=1.0005, flow_bias=0.0286,
                                          change_scale=49.838, change_bias=0.0)
-
-RewardFormula = Callable[[float, float, float], float]  # (speed/unit, angle, track_pos)
-
-
-def torcs_formula(v: float, angle: float, track_pos: float) -> float:
-    """speed·cos(angle) − |speed·sin(angle)| − speed·|track_pos|, the sim's reward."""
-    return v * math.cos(angle) - abs(v * math.sin(angle)) - v * abs(track_pos)
-
-
-def progress_formula(v: float, angle: float, track_pos: float) -> float:
-    """speed along the road: speed·cos(angle)."""
-    return v * math.cos(angle)
-
-
-FORMULAS: dict[str, RewardFormula] = {"torcs": torcs_formula, "progress": progress_formula}
-
 
 @dataclass(frozen=True)
 class Estimate:

@@ -6,8 +6,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from pixeldrive.agents.exploration import EpsilonGreedy, EpsilonSchedule, brake_weights
-from pixeldrive.envs.wrappers import DiscretizeControls
+from pixeldrive.agents.exploration import EpsilonGreedy, EpsilonSchedule
+from pixeldrive.envs.wrappers import DiscretizeControls, brake_weights
 
 
 def test_linear_schedule_holds_until_decay_start_then_reaches_min_exactly_and_stays():

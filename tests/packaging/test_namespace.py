@@ -17,7 +17,7 @@ import importlib.util, json
 import pixeldrive
 from pixeldrive.config import load_config
 from pixeldrive.games import load_profile
-from pixeldrive.policy import load_agent
+from pixeldrive.saved import load_agent
 cfg, agent, ckpt = load_agent("pretrained")
 print(json.dumps({
     "ckpt": str(ckpt),

@@ -11,8 +11,8 @@ import torch
 from training_testlib import make_config
 
 from pixeldrive.agents import make_agent
+from pixeldrive.agents.batch import Batch
 from pixeldrive.agents.ddpg import SATURATION_AT, saturation
-from pixeldrive.agents.replay import Batch
 from pixeldrive.train import Trainer
 
 OBS = (2, 56, 56)

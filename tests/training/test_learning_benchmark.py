@@ -135,7 +135,7 @@ def test_pick_tracks_choose_the_best_checkpoint_and_held_out_figures_report_it(
     # ours: evals.jsonl holds the held-out evaluations, picks.jsonl the pick ones, and
     # `best` is the checkpoint of the best pick evaluation
     from pixeldrive.checkpoint import read_meta, resolve_checkpoint
-    from pixeldrive.report import read_jsonl
+    from pixeldrive.fileio import read_jsonl
 
     run_dir = keep / "dqn" / "seed0"
     evals, picks = read_jsonl(run_dir / "evals.jsonl"), read_jsonl(run_dir / "picks.jsonl")

@@ -6,7 +6,7 @@ import json
 import pytest
 
 from pixeldrive.cli import main
-from pixeldrive.policy import load_agent, resolve
+from pixeldrive.saved import load_agent, resolve
 from pixeldrive.sim.track import mirrored_base
 
 SHIPPED = [("pretrained", "td3"), ("pretrained/d3qn-scratch", "d3qn"),

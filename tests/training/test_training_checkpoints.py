@@ -26,7 +26,8 @@ from pixeldrive.checkpoint import (
     resolve_checkpoint,
 )
 from pixeldrive.config import validate_config
-from pixeldrive.policy import load_agent
+from pixeldrive.fileio import atomic_write_text
+from pixeldrive.saved import load_agent
 from pixeldrive.train import Trainer, load_run_config
 
 CHECKPOINT_FILES = {"weights.safetensors", "optim.safetensors", "meta.json"}
@@ -391,7 +392,7 @@ def test_prune_keeps_the_newest_and_whatever_latest_and_best_name(tmp_path: Path
     (tmp_path / "step-000000060").mkdir()  # no meta.json: not a checkpoint, left alone
     (tmp_path / ".tmp-step-000000070-1").mkdir()  # a save in progress, left to its owner
     checkpoint.mark_best(tmp_path, "step-000000020")
-    checkpoint.atomic_write_text(tmp_path / "latest", "step-000000050\n")
+    atomic_write_text(tmp_path / "latest", "step-000000050\n")
     removed = checkpoint.prune_checkpoints(tmp_path, keep=2)
     assert removed == ["step-000000010", "step-000000030"]
     left = sorted(p.name for p in tmp_path.iterdir())

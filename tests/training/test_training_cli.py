@@ -15,7 +15,7 @@ from training_testlib import SOURCE, tiny_config
 from pixeldrive.checkpoint import resolve_checkpoint
 from pixeldrive.cli import main
 from pixeldrive.envs.factory import make_env
-from pixeldrive.policy import load_agent
+from pixeldrive.saved import load_agent
 from pixeldrive.train import load_run_config
 
 EVAL_KEYS = ("episodes", "mean_return", "mean_progress", "lap_completion_rate", "mean_speed",
@@ -187,7 +187,7 @@ def test_sim_smoke_run_end_to_end(tmp_path: Path, capsys) -> None:
 
     # the trained agent drives a recording; every stored control is its greedy choice
     from pixeldrive.data import Dataset
-    from pixeldrive.policy import load_agent
+    from pixeldrive.saved import load_agent
 
     out = tmp_path / "agent-drives"
     threads = torch.get_num_threads()

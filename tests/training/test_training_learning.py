@@ -9,7 +9,7 @@ import torch
 from training_testlib import EPISODE_STEPS, greedy_accuracy, make_config
 
 from pixeldrive.envs.factory import make_env
-from pixeldrive.policy import load_agent
+from pixeldrive.saved import load_agent
 from pixeldrive.train import Trainer
 
 ALGORITHMS = ("dqn", "ddqn", "d3qn", "ddpg", "td3")

@@ -9,7 +9,7 @@ import torch
 from training_testlib import make_config
 
 from pixeldrive.agents import make_agent
-from pixeldrive.agents.replay import Batch
+from pixeldrive.agents.batch import Batch
 
 OBS = (2, 56, 56)
 

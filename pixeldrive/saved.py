@@ -1,9 +1,9 @@
-"""Load a saved agent for evaluation or play: config, networks, greedy action function."""
+"""Saved agents: load a checkpoint (or the shipped `pretrained` one) for evaluation or play,
+and export a checkpoint's policy network alone."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -63,7 +63,3 @@ def export_policy(name_or_path: str, out: str | Path, name: str | None = None
     keep.update(policy_only=module, exported_from=str(ckpt))
     return cfg, save_checkpoint(Path(out), name or ckpt.name, {module: agent.modules()[module]},
                                 {}, keep)
-
-
-def greedy(agent: Agent) -> Any:
-    return lambda obs: agent.act(obs, explore=False)
