@@ -8,7 +8,7 @@ names the file, the field and the reason (a `ConfigError`, like training configs
 
 from __future__ import annotations
 
-import time
+import re
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
@@ -16,10 +16,12 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from pixeldrive.actuation import PROFILE_ACTUATORS
+from pixeldrive.capture import MatchMode
+
 from .validation import ConfigError, validate_model
 
 GAMES_PACKAGE_DIR = "games"
-BUILTIN_GAME = "pixeldrive"
 
 
 class _Strict(BaseModel):
@@ -75,6 +77,9 @@ class KeyPress(_Strict):
 class ResetConfig(_Strict):
     keys: list[KeyPress] = Field(default_factory=list)  # pressed in order at every reset
     settle: float = Field(0.5, ge=0.0, le=60.0)  # seconds to wait after the keys
+    # Seconds after `settle` (and after a launch's start keys) before the car can move, e.g.
+    # a start-light sequence: a stuck detector must not count them.
+    countdown: float = Field(0.0, ge=0.0, le=60.0)
 
 
 class RewardConfig(_Strict):
@@ -87,29 +92,128 @@ class RewardConfig(_Strict):
     options: dict[str, Any] = Field(default_factory=dict)  # RewardEstimator keyword arguments
 
 
+_PLACEHOLDER = re.compile(r"{([^{}]*)}")
+BUILTIN_PLACEHOLDERS = ("home",)  # the game's home folder
+TRACK_PLACEHOLDERS = ("track", "category")  # with `tracks`: the chosen track, its folder's parent
+
+
+class SetupStep(_Strict):
+    """A command run in a fresh game home before the edits (e.g. the game's own first-start
+    script that fills it); `{placeholders}` are filled in, HOME and `env` are set."""
+
+    command: list[str] = Field(min_length=1)
+    cwd: str | None = None
+
+
+class ConfigEdit(_Strict):
+    """One change to a game's config file in the XML params format (TORCS): set `attribute`
+    in `section` ("A/B": nested sections, created when missing) to `value`, or with `remove`
+    delete the attribute, or the whole section when no attribute is given."""
+
+    file: str  # relative to the game home (or absolute); placeholders allowed
+    section: str = Field(min_length=1)
+    attribute: str | None = None
+    value: str | None = None
+    kind: Literal["str", "num"] = "str"  # attstr or attnum
+    remove: bool = False
+
+    @field_validator("value", mode="before")
+    @classmethod
+    def _text(cls, value: Any) -> Any:
+        return value if value is None or isinstance(value, str) else str(value)
+
+    @model_validator(mode="after")
+    def _shape(self) -> ConfigEdit:
+        if self.remove and self.value is not None:
+            raise ValueError("value: an edit that removes takes no value")
+        if not self.remove and (self.attribute is None or self.value is None):
+            raise ValueError("value: set `attribute` and `value`, or `remove: true`")
+        return self
+
+
+class TracksConfig(_Strict):
+    """Where the game's tracks are: every folder `glob` matches is a track named after it
+    (`{track}`), its parent folder's name is `{category}`."""
+
+    glob: str = Field(min_length=1)
+    default: str = Field(min_length=1)
+
+
 class LaunchConfig(_Strict):
     """How `--headless` starts the game on the virtual display."""
 
     builtin: bool = False  # run `pixeldrive window` with `args`
-    command: list[str] | None = None  # or any other program, argv style
+    command: list[str] | None = None  # or any other program, argv style; placeholders allowed
     args: list[str] = Field(default_factory=list)
     timeout: float = Field(20.0, gt=0.0, le=600.0)  # seconds for its window to appear
+    cwd: str | None = None  # the command's working folder
+    requires: list[str] = Field(default_factory=list)  # programs or files the game needs
+    install_hint: str = ""  # how to install them, shown when one is missing
+    home: Literal["inherit", "private"] = "inherit"  # private: HOME is a fresh folder
+    env: dict[str, str] = Field(default_factory=dict)  # set for setup and the game
+    setup: list[SetupStep] = Field(default_factory=list)  # run once in a fresh home
+    edits: list[ConfigEdit] = Field(default_factory=list)  # applied before every start
+    tracks: TracksConfig | None = None
+    vars: dict[str, str | int | float] = Field(default_factory=dict)  # more placeholders
+    display_size: str = "1024x768"  # the virtual display's size, WxH
+    start_keys: list[KeyPress] = Field(default_factory=list)  # from its first window to a race
+    pointer: bool = True  # move the pointer into the window (no window manager: focus)
+
+    @field_validator("display_size")
+    @classmethod
+    def _size(cls, value: str) -> str:
+        w, _, h = value.partition("x")
+        if not (w.isdigit() and h.isdigit() and int(w) > 0 and int(h) > 0):
+            raise ValueError(f"expected WIDTHxHEIGHT such as 1024x768, got {value!r}")
+        return value
 
     @model_validator(mode="after")
     def _one(self) -> LaunchConfig:
         if self.builtin == bool(self.command):
             raise ValueError("builtin: set `builtin: true` or a `command`, exactly one")
+        known = set(BUILTIN_PLACEHOLDERS) | set(self.vars)
+        if self.tracks is not None:
+            known |= set(TRACK_PLACEHOLDERS)
+        texts = [("command", t) for t in self.command or []]
+        texts += [(f"setup.{i}.command", t) for i, s in enumerate(self.setup) for t in s.command]
+        texts += [(f"edits.{i}", t) for i, e in enumerate(self.edits)
+                  for t in (e.file, e.section, e.value or "")]
+        for where, text in texts:
+            for name in _PLACEHOLDER.findall(text):
+                if name not in known:
+                    raise ValueError(f"{where}: unknown placeholder {{{name}}} in {text!r}; "
+                                     f"known: {', '.join(sorted(known))} (add it to `vars`)")
         return self
+
+
+class HudFieldConfig(_Strict):
+    """A number the game prints on its HUD, read by `pixeldrive.reward.hud.HudReader`."""
+
+    region: tuple[int, int, int, int]  # x, y, w, h in the window's pixels
+    ink: tuple[int, int, int]  # the text's colour, R, G, B
+    tolerance: int = Field(80, ge=0, le=255)  # max channel difference from `ink`
+    pattern: str = r"(\d+)"  # regex over the text read; group 1 is the number
+    glyphs: str  # glyph set (.npz) learned from labelled crops, relative to the games folder
+
+    @field_validator("pattern")
+    @classmethod
+    def _regex(cls, value: str) -> str:
+        try:
+            if re.compile(value).groups < 1:
+                raise ValueError(f"needs a group around the number, e.g. (\\d+), got {value!r}")
+        except re.error as exc:
+            raise ValueError(f"not a regular expression: {exc}") from None
+        return value
 
 
 class GameProfile(_Strict):
     name: str
     description: str = ""
     window: str | None = None  # window title to capture, matched per `match`
-    match: Literal["substring", "exact", "regex"] = "substring"
+    match: MatchMode = "substring"
     region: str | None = None  # or a fixed screen region "x,y,w,h" / "monitor:N"
     crop: str | None = None  # "x,y,w,h" inside the window's client area (leave out a HUD)
-    actuator: Literal["xtest", "uinput", "vjoy", "vgamepad", "null"] = "xtest"
+    actuator: Literal[PROFILE_ACTUATORS] = "xtest"
     keys: KeysConfig = Field(default_factory=KeysConfig)
     gamepad: GamepadConfig = Field(default_factory=GamepadConfig)
     max_steer_rate: float | None = Field(8.0, gt=0.0)  # steer units per second; null: no limit
@@ -120,6 +224,7 @@ class GameProfile(_Strict):
     # XTest keys go to the window with the keyboard focus: give it to the game at every reset.
     focus: bool = True
     launch: LaunchConfig | None = None
+    hud: dict[str, HudFieldConfig] = Field(default_factory=dict)  # e.g. speed, lap
     start_hint: str = ""  # how to start the game, shown when its window is missing
 
     _check_region = field_validator("region", "crop")(_check_region_text)
@@ -196,57 +301,3 @@ def load_profile(name_or_path: str | Path) -> GameProfile:
     except yaml.YAMLError as exc:
         raise ConfigError(str(path), "(syntax)", f"not valid YAML: {exc}") from None
     return validate_profile(data, str(path))
-
-
-class KeyTapper:
-    """Presses single keys through XTest, for a profile's reset sequence (menus, restarts),
-    and hands the keyboard focus to the game's window.
-
-    Separate from the driving actuator on purpose: reset keys are not Controls, and a gamepad
-    actuator still needs Esc and Return for a game's menus.
-    """
-
-    def __init__(self, display: str | None = None) -> None:
-        from pixeldrive.actuation._deps import require
-
-        require("Xlib", extra="x11", backend="the reset key sequence", package="python-xlib")
-        from Xlib import XK, X
-        from Xlib import display as xdisplay
-        from Xlib.ext import xtest
-
-        from pixeldrive.capture import require_display
-
-        self._X, self._XK, self._xtest = X, XK, xtest
-        self._display = xdisplay.Display(require_display(display))
-
-    def keycode(self, name: str) -> int:
-        keysym = self._XK.string_to_keysym(name)
-        code = self._display.keysym_to_keycode(keysym) if keysym else 0
-        if not code:
-            raise ValueError(f"reset key {name!r} is not a key on this display; use an X keysym "
-                             f"name such as Escape, Return, F2 or r")
-        return int(code)
-
-    def focus(self, window_id: int) -> None:
-        """Give `window_id` the keyboard focus (a window manager may still move it later)."""
-        window = self._display.create_resource_object("window", int(window_id))
-        window.set_input_focus(self._X.RevertToParent, self._X.CurrentTime)
-        self._display.sync()
-
-    def press(self, keys: list[KeyPress]) -> None:
-        """Press each key for its `hold`, then wait its `after`; never leaves one down."""
-        for item in keys:
-            code = self.keycode(item.key)
-            self._xtest.fake_input(self._display, self._X.KeyPress, code)
-            self._display.sync()
-            try:
-                time.sleep(item.hold)
-            finally:
-                self._xtest.fake_input(self._display, self._X.KeyRelease, code)
-                self._display.sync()
-            time.sleep(item.after)
-
-    def close(self) -> None:
-        display, self._display = self._display, None
-        if display is not None:
-            display.close()

@@ -3,27 +3,25 @@
 The policy is a checkpoint trained in the sim (loaded unchanged: Screen-v0 has Race-v0's
 spaces), a random driver (to check a profile end to end), or nobody (`keyboard-passthrough`:
 you drive, the loop only watches and measures). `--headless` runs everything on a private
-virtual display and, for a profile with a `launch` section, starts the game there.
+virtual display and, for a profile with a `launch` section, starts the game there. The
+command line builds a `ScreenPlayOptions`; `play_screen(options)` runs it.
 """
 
 from __future__ import annotations
 
-import argparse
 import contextlib
-import os
-import subprocess
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass
-from typing import Any
+from itertools import pairwise
+from typing import Any, Literal, get_args
 
 import numpy as np
 
-from .cli.common import threads_arg
 from .games import GameProfile, load_profile
 
-POLICIES = ("checkpoint", "random", "keyboard-passthrough")
-ACTUATORS = ("xtest", "uinput", "vjoy", "vgamepad", "null")
+Policy = Literal["checkpoint", "random", "keyboard-passthrough"]
+POLICIES: tuple[str, ...] = get_args(Policy)
 _STATUS_EVERY = 2.0  # seconds between status lines
 
 
@@ -38,76 +36,62 @@ class EpisodeReport:
     loop_p99_ms: float | None
     overruns: int
     termination: str | None
+    # from the game's HUD where its profile says how to read it (None where it does not)
+    laps: int | None = None  # lap-counter increments seen: laps completed
+    lap_times: list[float] | None = None  # seconds between them
+    max_speed_kmh: float | None = None
+    mean_speed_kmh: float | None = None
+    off_road_steps: int | None = None  # steps the reward source said the car was off the road
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
-def add_screen_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options `play --source screen` adds to the `play` command."""
-    g = parser.add_argument_group(
-        "screen (--source screen)",
-        "drive a game on the screen; its profile (configs/games/NAME.yaml) says which window "
-        "to capture, which keys or gamepad to use and how to restart a race")
-    g.add_argument("--game", default="pixeldrive",
-                   help="a shipped profile (pixeldrive, torcs) or a profile YAML file")
-    g.add_argument("--policy", choices=POLICIES, default=None,
-                   help="checkpoint (default when --checkpoint is given), random (default "
-                   "otherwise: checks capture, keys and resets end to end) or "
-                   "keyboard-passthrough (you drive; the loop sends nothing and measures)")
-    g.add_argument("--headless", action="store_true",
-                   help="run on a private virtual display (Xvfb) and start the game there "
-                   "when its profile can (the built-in window can)")
-    g.add_argument("--actuator", choices=ACTUATORS, default=None,
-                   help="override the profile's actuator (xtest keyboard, uinput/vjoy/vgamepad "
-                   "virtual pads, null sends nothing)")
-    g.add_argument("--title", help="capture this window title instead of the profile's")
-    g.add_argument("--hz", type=float, help="control rate instead of the profile's control_hz")
-    g.add_argument("--max-steps", type=int, help="steps per episode instead of the profile's")
-    g.add_argument("--threads", "--torch-threads", dest="torch_threads", type=threads_arg, metavar="N",
-                   default=1, help="torch CPU threads for the network (sim or screen); 1 keeps "
-                   "its latency steady while the game or other runs use the other cores")
+@dataclass(frozen=True)
+class ScreenPlayOptions:
+    """What `play_screen` drives, with what, and how long (the `play --source screen` options).
 
+    `game` is a shipped profile name, a profile YAML path or a `GameProfile`; `policy` defaults
+    to checkpoint when `checkpoint` is given, else random; `actuator`, `title`, `control_hz`
+    and `max_steps` override the profile's; `episodes` 0 runs until Ctrl-C; `track_seed` is
+    passed to the built-in window a `headless` run starts, `track` to a launched game (a track
+    it ships, e.g. g-track-1 for TORCS); `torch_threads` bounds the
+    network's CPU threads (None: torch's default).
+    """
 
-def run_play_screen(args: argparse.Namespace) -> int:
-    """The `play --source screen` command; prints progress and returns the exit status."""
-    from rich.markup import escape
+    game: str | GameProfile = "pixeldrive"
+    checkpoint: str | None = None
+    policy: Policy | None = None
+    headless: bool = False
+    episodes: int = 1
+    actuator: str | None = None
+    device: str = "cpu"
+    control_hz: float | None = None
+    max_steps: int | None = None
+    title: str | None = None
+    track_seed: int | str | None = None
+    track: str | None = None
+    torch_threads: int | None = 1
 
-    from pixeldrive.capture import CaptureError
-
-    from .cli.common import console
-
-    def log(line: str) -> None:
-        console.print(line, markup=False, highlight=False)
-
-    if getattr(args, "video", None):
-        raise ValueError("--video records the sim's own view; for --source screen record the "
-                         "screen itself (e.g. ffmpeg -f x11grab)")
-    if args.episodes < 0:
-        raise ValueError(f"--episodes must be 0 (until Ctrl-C) or more, got {args.episodes}")
-    track = getattr(args, "track_seed", None)
-    try:
-        reports = play_screen(
-            args.game, checkpoint=args.checkpoint, policy=args.policy, headless=args.headless,
-            episodes=args.episodes, actuator=args.actuator, device=args.device,
-            control_hz=args.hz, max_steps=args.max_steps, title=args.title,
-            track_seed=track, torch_threads=args.torch_threads, log=log)
-    except CaptureError as exc:
-        console.print(f"[red]error:[/red] {escape(str(exc))}")
-        return 2
-    return 0 if reports or args.episodes == 0 else 1
+    def __post_init__(self) -> None:
+        if self.episodes < 0:
+            raise ValueError(f"--episodes must be 0 (until Ctrl-C) or more, got {self.episodes}")
 
 
 @contextlib.contextmanager
 def game_session(profile: GameProfile, headless: bool, title: str,
-                 track_seed: int | str | None = None) -> Iterator[str | None]:
+                 track_seed: int | str | None = None, track: str | None = None
+                 ) -> Iterator[str | None]:
     """Yields the display to use: `$DISPLAY`, or a virtual one with the game started on it."""
     if not headless:
+        if track is not None:
+            raise ValueError("--track sets up the race of a game that --headless launches; "
+                             "without --headless, choose the track in the game yourself")
         yield None
         return
     from pixeldrive.capture import VirtualDisplay
 
-    from .window import launch_window, parse_size, stop_process, wait_for_window
+    from .window import launch_window, parse_size, stop_process
 
     launch = profile.launch
     if launch is None:
@@ -118,20 +102,19 @@ def game_session(profile: GameProfile, headless: bool, title: str,
     if launch.builtin and "--size" in launch.args[:-1]:
         w, h = parse_size(launch.args[launch.args.index("--size") + 1])
         size = (max(w, size[0]), max(h, size[1]))
+    if not launch.builtin:
+        from .launch import GameLauncher
+
+        with GameLauncher(profile, track=track) as game:
+            yield game.display
+        return
+    if track is not None:
+        raise ValueError(f"--track is for games launched from their profile; {profile.name!r} "
+                         f"is the built-in window, which takes --track-seed")
     with VirtualDisplay(size=size) as display:
-        if launch.builtin:
-            extra = ["--track-seed", str(track_seed)] if track_seed is not None else []
-            proc = launch_window([*launch.args, *extra], title, display.name, launch.timeout,
-                                 match=profile.match)
-        else:
-            assert launch.command is not None
-            proc = subprocess.Popen(launch.command, env={**os.environ, "DISPLAY": display.name},
-                                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-            try:
-                wait_for_window(title, display.name, launch.timeout, profile.match, proc)
-            except BaseException:
-                stop_process(proc)
-                raise
+        extra = ["--track-seed", str(track_seed)] if track_seed is not None else []
+        proc = launch_window([*launch.args, *extra], title, display.name, launch.timeout,
+                             match=profile.match)
         try:
             yield display.name
         finally:
@@ -158,20 +141,18 @@ def _make_policy(kind: str, env: Any, agent: Any, seed: int = 0
     return lambda obs: np.zeros(3, np.float32)
 
 
-def play_screen(game: str | GameProfile = "pixeldrive", *, checkpoint: str | None = None,
-                policy: str | None = None, headless: bool = False, episodes: int = 1,
-                actuator: str | None = None, device: str = "cpu",
-                control_hz: float | None = None, max_steps: int | None = None,
-                title: str | None = None, track_seed: int | str | None = None,
-                torch_threads: int | None = 1,
-                log: Callable[[str], Any] = print) -> list[EpisodeReport]:
-    """Drive `game` with a policy for `episodes` episodes (0: until Ctrl-C).
+def play_screen(options: ScreenPlayOptions, log: Callable[[str], Any] = print,
+                on_episode: Callable[[EpisodeReport], Any] | None = None
+                ) -> list[EpisodeReport]:
+    """Drive `options.game` with a policy for `options.episodes` episodes (0: until Ctrl-C).
 
-    Every episode's report is logged and returned; Ctrl-C ends the run after putting the
+    Every episode's report is logged, passed to `on_episode` as it ends, and returned; Ctrl-C ends the run after putting the
     actuator in neutral, returning the episodes completed so far.
     """
-    profile = game if isinstance(game, GameProfile) else load_profile(game)
-    kind = policy or ("checkpoint" if checkpoint else "random")
+    o = options
+    checkpoint, headless, actuator, track_seed = o.checkpoint, o.headless, o.actuator, o.track_seed
+    profile = o.game if isinstance(o.game, GameProfile) else load_profile(o.game)
+    kind = o.policy or ("checkpoint" if checkpoint else "random")
     if kind == "checkpoint" and not checkpoint:
         raise ValueError("--policy checkpoint needs --checkpoint PATH (or `pretrained`)")
     if kind != "checkpoint" and checkpoint:
@@ -187,22 +168,23 @@ def play_screen(game: str | GameProfile = "pixeldrive", *, checkpoint: str | Non
 
         from .saved import load_agent
 
-        if torch_threads:
-            torch.set_num_threads(torch_threads)
-        cfg, agent, path = load_agent(str(checkpoint), device)
+        if o.torch_threads:
+            torch.set_num_threads(o.torch_threads)
+        cfg, agent, path = load_agent(str(checkpoint), o.device)
         if cfg.env.obs_type != "pixels":
             raise ValueError(f"checkpoint {path} observes the sim's state vector; only a pixel "
                              f"agent can drive from the screen")
         size, stack = cfg.env.size, cfg.env.stack
         discrete = cfg.env.discrete if cfg.discrete else None
         log(f"agent: {cfg.algorithm} from {path}")
-    window_title = title or profile.window
-    with game_session(profile, headless, window_title or "", track_seed) as display:
+    window_title = o.title or profile.window
+    with game_session(profile, headless, window_title or "", track_seed, o.track) as display:
         from .envs.screen import ScreenEnv
         from .envs.wrappers import DiscretizeControls
 
-        screen = ScreenEnv(profile, title=title, display=display, actuator=actuator,
-                           control_hz=control_hz, max_steps=max_steps, size=size, stack=stack)
+        screen = ScreenEnv(profile, title=o.title, display=display, actuator=actuator,
+                           control_hz=o.control_hz, max_steps=o.max_steps, size=size,
+                           stack=stack)
         env: Any = screen
         if discrete is not None:
             env = DiscretizeControls(screen, discrete.steer, discrete.accel, discrete.brake)
@@ -212,13 +194,66 @@ def play_screen(game: str | GameProfile = "pixeldrive", *, checkpoint: str | Non
                 f"{screen.actuator!r} at {1 / screen.period:g} Hz; Ctrl-C stops")
             if kind == "keyboard-passthrough":
                 log("drive with the keyboard in the game window; the loop only watches")
-            return _run(env, screen, act, episodes, log)
+            return _run(env, screen, act, o.episodes, log, on_episode)
         finally:
             env.close()
 
 
+class HudStats:
+    """An episode's laps, lap times and speeds from the HUD readings in each step's info.
+
+    The lap counter's first reading of 1 or more is the lap the car is on when the figures
+    start (TORCS counts 0 on the grid and 1 once the car crosses the line), so laps completed
+    are the increments after it; a new count is believed once it has read the same for
+    `stable` steps in a row and is one more than the last, so a misread digit adds nothing.
+    """
+
+    def __init__(self, stable: int = 3) -> None:
+        self.stable = stable
+        self.speeds: list[float] = []
+        self.lap_marks: list[float] = []  # times the counter moved on, the first included
+        self.off_road = 0
+        self._lap: int | None = None
+        self._candidate: tuple[int, int] | None = None  # (value, steps seen)
+        self.has_laps = self.has_speed = self.has_off_road = False
+
+    def add(self, info: dict[str, Any], t: float) -> None:
+        hud = info.get("hud") or {}
+        self.has_speed |= "speed" in hud
+        self.has_laps |= "lap" in hud
+        if hud.get("speed") is not None:
+            self.speeds.append(float(hud["speed"]))
+        reward_info = info.get("reward_info") or {}
+        if "off_road" in reward_info:
+            self.has_off_road = True
+            self.off_road += bool(reward_info["off_road"])
+        lap = hud.get("lap")
+        if lap is None or lap < 1:
+            self._candidate = None
+            return
+        seen = self._candidate[1] + 1 if self._candidate and self._candidate[0] == lap else 1
+        self._candidate = (lap, seen)
+        if seen < self.stable:
+            return
+        if self._lap is None or lap == self._lap + 1:
+            self._lap = lap
+            self.lap_marks.append(t)
+
+    def fields(self) -> dict[str, Any]:
+        laps = max(0, len(self.lap_marks) - 1) if self.has_laps else None
+        times = [round(b - a, 2) for a, b in pairwise(self.lap_marks)]
+        speeds = self.speeds if self.has_speed else None
+        return {
+            "laps": laps, "lap_times": times if self.has_laps else None,
+            "max_speed_kmh": max(speeds) if speeds else None,
+            "mean_speed_kmh": round(float(np.mean(speeds)), 1) if speeds else None,
+            "off_road_steps": self.off_road if self.has_off_road else None,
+        }
+
+
 def _run(env: Any, screen: Any, act: Callable[[np.ndarray], Any], episodes: int,
-         log: Callable[[str], Any]) -> list[EpisodeReport]:
+         log: Callable[[str], Any], on_episode: Callable[[EpisodeReport], Any] | None
+         ) -> list[EpisodeReport]:
     reports: list[EpisodeReport] = []
     episode = 0
     try:
@@ -228,8 +263,10 @@ def _run(env: Any, screen: Any, act: Callable[[np.ndarray], Any], episodes: int,
             start = last_status = time.monotonic()
             loops: list[float] = []
             total, steps, done = 0.0, 0, False
+            hud = HudStats()
             while not done:
                 obs, reward, terminated, truncated, info = env.step(act(obs))
+                hud.add(info, info["frame_time"])
                 total += float(reward)
                 steps += 1
                 loops.append(info["loop_ms"])
@@ -246,13 +283,18 @@ def _run(env: Any, screen: Any, act: Callable[[np.ndarray], Any], episodes: int,
             report = EpisodeReport(
                 episode, steps, time.monotonic() - start, total, info["achieved_hz"],
                 float(np.percentile(loops, 50)), float(np.percentile(loops, 99)),
-                info["overruns"], info["termination"])
+                info["overruns"], info["termination"], **hud.fields())
             reports.append(report)
+            if on_episode is not None:
+                on_episode(report)
             why = f" ({info['error']})" if "error" in info else ""
             log(f"episode {episode}: {steps} steps in {report.seconds:.1f} s, return "
                 f"{total:.1f}, {report.mean_hz or 0:.1f} fps, loop p50 {report.loop_p50_ms:.1f} "
                 f"ms p99 {report.loop_p99_ms:.1f} ms, overruns {report.overruns}, end: "
-                f"{report.termination}{why}")
+                f"{report.termination}{why}" + (f", laps {report.laps}" if report.laps is not None
+                                                else "")
+                + (f", top speed {report.max_speed_kmh:.0f} km/h" if report.max_speed_kmh
+                   is not None else ""))
             if report.termination in ("window_closed", "capture_failed"):
                 break
     except KeyboardInterrupt:

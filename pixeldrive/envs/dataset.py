@@ -24,8 +24,9 @@ import h5py
 import numpy as np
 from gymnasium import spaces
 
+from pixeldrive.actuation import ACTION_HIGH, ACTION_LOW
+
 from ..data import CorruptEpisodeError, Dataset, Episode
-from .race import ACTION_HIGH, ACTION_LOW
 
 
 class DatasetReplayEnv(gym.Env):
