@@ -8,7 +8,7 @@ Platform libraries are imported only when their backend is created.
 from __future__ import annotations
 
 from .base import DEFAULT_MAX_STEER_RATE, Actuator
-from .controls import Controls, ControlsLike
+from .controls import ACTION_HIGH, ACTION_LOW, Controls, ControlsLike
 from .errors import (
     ActuatorClosedError,
     ActuatorError,
@@ -25,6 +25,8 @@ from .vjoy import VJoy
 from .xtest import KeyTap, XTestKeyboard, XTestKeys
 
 __all__ = [
+    "ACTION_HIGH",
+    "ACTION_LOW",
     "BACKENDS",
     "DEFAULT_MAX_STEER_RATE",
     "Actuator",

@@ -166,7 +166,7 @@ def play_screen(options: ScreenPlayOptions, log: Callable[[str], Any] = print,
     if kind == "checkpoint":
         import torch
 
-        from .policy import load_agent
+        from .saved import load_agent
 
         if o.torch_threads:
             torch.set_num_threads(o.torch_threads)

@@ -165,7 +165,7 @@ def _labeller(args: argparse.Namespace, env, agent_cfg):
     """The controller whose answers are stored (--label), as an action of `env`, or None."""
     if args.label is None:
         return None
-    from ..data import sim_controller
+    from ..controllers import sim_controller
 
     expert = sim_controller(args.label, env, args.seed)
     if agent_cfg is not None and agent_cfg.discrete:
@@ -178,7 +178,8 @@ def run_record(args: argparse.Namespace) -> int:
 
     import pixeldrive  # noqa: F401  (registers Race-v0)
 
-    from ..data import record, sim_controller, writer_for_env
+    from ..controllers import sim_controller
+    from ..data import record, writer_for_env
 
     if args.episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
@@ -188,7 +189,7 @@ def run_record(args: argparse.Namespace) -> int:
     view = {"camera": args.camera}
     agent_cfg = agent = None
     if args.checkpoint is not None:
-        from ..policy import greedy, load_agent
+        from ..saved import load_agent
 
         set_threads(args.threads)
         agent_cfg, agent, ckpt = load_agent(args.checkpoint)
@@ -235,7 +236,7 @@ def run_record(args: argparse.Namespace) -> int:
         try:
             with bar:
                 controller = (sim_controller(args.controller, env, args.seed) if agent is None
-                              else greedy(agent))
+                              else agent.greedy())
                 record(env, controller, args.episodes, label=_labeller(args, env, agent_cfg),
                        writer=writer, seed=args.seed, raw=args.raw, on_step=step, on_episode=done,
                        meta={"controller": args.controller, "checkpoint": args.checkpoint,
@@ -251,30 +252,30 @@ def run_record(args: argparse.Namespace) -> int:
 
 
 def run_replay(args: argparse.Namespace) -> int:
-    from ..drive import VideoWriter
     from ..envs.dataset import DatasetReplayEnv
+    from ..episodes import run_episode
+    from ..video import VideoWriter
 
     env = DatasetReplayEnv(args.dataset, episodes=args.episodes,
                            render_mode="rgb_array" if args.video else None)
-    video = None
+    video: VideoWriter | None = None
+
+    def open_video(obs: np.ndarray, info: dict) -> None:
+        nonlocal video
+        if args.video and video is None:
+            frame = env.render()
+            video = VideoWriter(args.video, env.metadata["render_fps"],
+                                (frame.shape[1], frame.shape[0]))
+
+    def write_frame(frame: np.ndarray) -> None:
+        if video is not None:
+            video.write(frame)
+
     try:
         for pos in env.episodes:
-            obs, info = env.reset(options={"episode": pos})
-            if args.video and video is None:
-                frame = env.render()
-                video = VideoWriter(args.video, env.metadata["render_fps"],
-                                    (frame.shape[1], frame.shape[0]))
-            total, speeds, steps, done = 0.0, [], 0, False
-            while not done:
-                if video is not None:
-                    video.write(env.render())
-                obs, reward, terminated, truncated, info = env.step(None)
-                total += reward
-                steps += 1
-                if "speed" in info:
-                    speeds.append(info["speed"])
-                done = terminated or truncated
-            _show_episode(args, env.episode.index, steps, total, info, speeds)
+            st = run_episode(env, lambda obs: None, options={"episode": pos},
+                             on_reset=open_video, on_frame=write_frame if args.video else None)
+            _show_episode(args, env.episode.index, st.steps, st.total_reward, st.info, st.speeds)
     except BaseException:
         if video is not None:
             video.close(keep=False)

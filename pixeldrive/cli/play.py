@@ -70,9 +70,10 @@ def run_play(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise ValueError(f"--episodes must be at least 1 with --source sim, got {args.episodes} "
                          "(0, until Ctrl-C, is for --source screen)")
-    from ..drive import VideoWriter, run_episodes
     from ..envs.factory import make_env
-    from ..policy import load_agent
+    from ..episodes import run_episodes
+    from ..saved import load_agent
+    from ..video import VideoWriter
 
     set_threads(args.torch_threads)
     cfg, agent, ckpt = load_agent(args.checkpoint, args.device)
@@ -84,8 +85,8 @@ def run_play(args: argparse.Namespace) -> int:
         size = env.unwrapped.render_size
         writer = VideoWriter(args.video, env.metadata.get("render_fps", 10), size)
     try:
-        for st in run_episodes(env, lambda obs: agent.act(obs, explore=False),
-                               args.episodes, seed=0, video=writer):
+        for st in run_episodes(env, agent.greedy(), args.episodes, seed=0,
+                               on_frame=writer.write if writer else None):
             lap = f"{st.lap_time:.1f} s" if st.lap_time is not None else "—"
             console.print(f"episode {st.episode}: track {st.track_seed}  lap {lap}  progress "
                           f"{st.laps_done:.2f} laps  mean speed {st.mean_speed * 3.6:.0f} km/h  "

@@ -7,6 +7,7 @@ import json
 import time
 from pathlib import Path
 
+from ..agents.registry import DEFAULT_PRESET, PRESETS
 from .common import HelpFormatter, console, set_threads, threads_arg
 
 
@@ -41,9 +42,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--source", help="sim, or gym:ENV_ID (e.g. gym:CarRacing-v3); "
                    "default: the config's env.source (sim)")
     p.add_argument("--config", default=None,
-                   help="a preset (dqn, ddqn, d3qn, ddpg, td3, ddpg-state, td3-imitation) or a "
-                   "YAML file; "
-                   "default: d3qn")
+                   help=f"a preset ({', '.join(PRESETS)}) or a YAML file; "
+                   f"default: {DEFAULT_PRESET}")
     p.add_argument("--steps", type=int, help="env-step budget (default: the config's "
                    "total_steps, 300,000 in the from-scratch presets)")
     p.add_argument("--seed", type=int, help="seed of the run: weights, exploration, track "
@@ -189,7 +189,7 @@ def _encoder_arithmetic(agent) -> str:
 
 
 def run_train(args: argparse.Namespace) -> int:
-    from ..config import DEFAULT_PRESET, apply_overrides, load_config
+    from ..config import apply_overrides, load_config
     from ..train import Trainer, load_run_config
 
     if args.resume:
@@ -236,7 +236,7 @@ def run_train(args: argparse.Namespace) -> int:
 def run_eval(args: argparse.Namespace) -> int:
     from ..envs.factory import make_env
     from ..evaluate import evaluate
-    from ..policy import greedy, load_agent
+    from ..saved import load_agent
     from ..sim.seeds import parse_seed_list
 
     if args.episodes is not None and args.episodes < 1:
@@ -259,7 +259,7 @@ def run_eval(args: argparse.Namespace) -> int:
                       f"{row['progress']:.2f}{pace}  return {row['return']:.1f}")
 
     try:
-        result = evaluate(env, greedy(agent), episodes,
+        result = evaluate(env, agent.greedy(), episodes,
                           seeds if cfg.env.source == "sim" else None,
                           difficulty=cfg.env.difficulty, action_repeat=cfg.env.action_repeat,
                           on_episode=show)
@@ -274,7 +274,7 @@ def run_eval(args: argparse.Namespace) -> int:
         raise
     result["checkpoint"] = str(ckpt)
     if args.out:
-        from ..checkpoint import atomic_write_text
+        from ..fileio import atomic_write_text
 
         atomic_write_text(Path(args.out), json.dumps(result, indent=1, allow_nan=False))
     if args.json:
@@ -295,9 +295,9 @@ def run_eval(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
-    from ..checkpoint import atomic_write_text
     from ..config import dump_config
-    from ..policy import export_policy
+    from ..fileio import atomic_write_text
+    from ..saved import export_policy
 
     cfg, ckpt = export_policy(args.checkpoint, args.out, args.name)
     out = Path(args.out)

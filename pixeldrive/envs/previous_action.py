@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .race import ACTION_HIGH, ACTION_LOW
+from pixeldrive.actuation import ACTION_HIGH, ACTION_LOW
 
 
 class PreviousAction(gym.ObservationWrapper):

@@ -6,14 +6,8 @@ front of any gymnasium env that shows a picture, and `EstimatorRewardSource` giv
 `pixeldrive/Screen-v0` (`sources.py`: the screen env's reward sources).
 """
 
-from .estimator import (
-    FORMULAS,
-    SIM_SPEED_CALIBRATION,
-    Estimate,
-    RewardEstimator,
-    progress_formula,
-    torcs_formula,
-)
+from .estimator import SIM_SPEED_CALIBRATION, Estimate, RewardEstimator
+from .formula import FORMULAS, RewardFormula, progress_formula, torcs_formula
 from .geometry import SIM_CAR_BOX, SIM_CHASE, GroundGrid, PinholeCamera, PointsCamera, ViewMask
 from .lanes import LaneDetector, LaneEstimate, LaneSettings, RoadModel
 from .sources import (
@@ -32,7 +26,8 @@ __all__ = [
     "FORMULAS", "SIM_CAR_BOX", "SIM_CHASE", "SIM_SPEED_CALIBRATION", "ConstantRewardSource",
     "Estimate", "EstimatedReward", "EstimatorRewardSource", "GroundGrid", "LaneDetector",
     "LaneEstimate", "LaneSettings", "PinholeCamera", "PixelChangeSpeed", "PointsCamera",
-    "RewardEstimator", "RewardLike", "RewardSignal", "RewardSource", "RoadModel",
+    "RewardEstimator", "RewardFormula", "RewardLike", "RewardSignal", "RewardSource",
+    "RoadModel",
     "SpeedCalibration", "SpeedEstimate", "SpeedometerReader", "ViewMask", "fit_linear",
     "make_reward_source", "progress_formula", "torcs_formula",
 ]

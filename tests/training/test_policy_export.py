@@ -11,7 +11,7 @@ import pytest
 from safetensors import safe_open
 from training_testlib import make_config
 
-from pixeldrive.policy import export_policy, load_agent, resolve
+from pixeldrive.saved import export_policy, load_agent, resolve
 from pixeldrive.train import Trainer
 
 SHIPPED = ("pretrained", "pretrained/d3qn-scratch", "pretrained/td3-scratch")
