@@ -25,7 +25,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from pixeldrive.checkpoint import atomic_write_text
+from pixeldrive.fileio import atomic_write_text
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "mutation.json"
@@ -119,7 +119,7 @@ MUTANTS = [
     Mutant("mirror-map-wrong-stride", "pixeldrive/envs/wrappers.py",
            "i_steer, rest = np.divmod(i, self.shape[1] * self.shape[2])",
            "i_steer, rest = np.divmod(i, self.shape[1] * self.shape[1])", (GRID,)),
-    Mutant("brake-weights-uniform-brake", "pixeldrive/agents/exploration.py",
+    Mutant("brake-weights-uniform-brake", "pixeldrive/envs/wrappers.py",
            "per_brake[0] = 1.0 - random_brake", "per_brake[0] = random_brake / (n_brake - 1)",
            ("tests/agents/test_exploration.py::"
             "test_random_brake_weights_random_actions_over_the_control_grid",)),
@@ -127,18 +127,16 @@ MUTANTS = [
            "if value <= self.min_epsilon + _FLOOR_TOLERANCE:", "if False:",
            ("tests/agents/test_exploration.py",)),
     # -- rewards -------------------------------------------------------------------------------------
-    Mutant("sim-reward-no-sin-term", "pixeldrive/envs/race.py",
-           "return v * math.cos(truth.angle) - abs(v * math.sin(truth.angle)) - v * abs(truth.track_pos)",
-           "return v * math.cos(truth.angle) - v * abs(truth.track_pos)", (REWARD,)),
-    Mutant("sim-reward-signed-offset", "pixeldrive/envs/race.py",
-           "- v * abs(truth.track_pos)", "- v * truth.track_pos", (REWARD,)),
+    # one formula serves the sim's reward and the estimator's (reward/formula.py)
+    Mutant("reward-no-sin-term", "pixeldrive/reward/formula.py",
+           "return v * math.cos(angle) - abs(v * math.sin(angle)) - v * abs(track_pos)",
+           "return v * math.cos(angle) - v * abs(track_pos)", (REWARD,)),
+    Mutant("reward-signed-offset", "pixeldrive/reward/formula.py",
+           "- v * abs(track_pos)", "- v * track_pos", (REWARD,)),
     Mutant("sim-offroad-pays", "pixeldrive/envs/race.py",
            'if reason == "off_track":\n            reward = -self.offroad_penalty',
            'if reason == "off_track":\n            reward = self.offroad_penalty',
            ("tests/sim/test_sim_env.py::test_leaving_the_road_terminates_with_the_penalty",)),
-    Mutant("estimator-reward-no-sin-term", "pixeldrive/reward/estimator.py",
-           "return v * math.cos(angle) - abs(v * math.sin(angle)) - v * abs(track_pos)",
-           "return v * math.cos(angle) - v * abs(track_pos)", (REWARD,)),
     Mutant("estimator-speed-not-in-units", "pixeldrive/reward/estimator.py",
            "reward = float(self.formula(speed / self.speed_unit, self._angle,",
            "reward = float(self.formula(speed, self._angle,", (REWARD,)),

@@ -124,7 +124,7 @@ def game_session(profile: GameProfile, headless: bool, title: str,
 def _make_policy(kind: str, env: Any, agent: Any, seed: int = 0
                  ) -> Callable[[np.ndarray], Any]:
     if kind == "checkpoint":
-        return lambda obs: agent.act(obs, explore=False)
+        return agent.greedy()
     if kind == "random":
         rng = np.random.default_rng(seed)
         space = env.action_space
