@@ -52,8 +52,6 @@ from __future__ import annotations
 import argparse
 import cProfile
 import json
-import os
-import pstats
 import statistics
 import tempfile
 import time
@@ -61,69 +59,19 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import stable_baselines3
 import torch
 from host import host
-from pixeldrive.models import MnihEncoder, build_q_network
-from stable_baselines3 import DQN
-from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from pixeldrive.models import build_q_network
+from train_throughput_common import BATCH, TRAIN_EVERY, Timed, config, load, ms, summarize_profile
+from train_throughput_sb3 import run_sb3
 
 from pixeldrive.agents.base import make_optimizer, resolve_precision
-from pixeldrive.config import OptimizerConfig, TrainConfig, load_config
-from pixeldrive.envs.factory import make_env
-from pixeldrive.envs.wrappers import Discretize1053
+from pixeldrive.config import OptimizerConfig
 from pixeldrive.train import Trainer
 
 TARGET_UPDATE_VS_FLOOR = 1.2
 TARGET_STEPS_VS_SB3 = 1.3
-BATCH = 32
-TRAIN_EVERY = 4
-TRACK_SEED = 0
-
-
-def load() -> dict[str, float]:
-    one, five, fifteen = os.getloadavg()
-    return {"1min": one, "5min": five, "15min": fifteen}
-
-
-def config(args: argparse.Namespace, total_steps: int) -> TrainConfig:
-    return load_config("dqn", {
-        "env.track_seeds": TRACK_SEED, "env.eval_track_seeds": TRACK_SEED,
-        # SB3 trains once more than `learning_starts` steps are done: the first update of
-        # both sides then comes at the same step
-        "total_steps": total_steps, "start_training_at": args.learning_starts + 1,
-        "training_interval": TRAIN_EVERY, "replay_memory.memory_size": args.buffer,
-        "replay_memory.sample_size": BATCH, "target_update_interval": 1000,
-        "evaluation_samples": 0, "eval_interval": 0, "snapshot_interval": 10**9,
-        "strategy.epsilon": 1.0, "strategy.min_epsilon": 0.05,
-        "strategy.epsilon_decay": 0.95 / args.explore_steps, "seed": 0,
-        "optimizer.learning_rate": 1e-4, "loss": "huber", "clip_grad_norm": 10.0,
-        "discount_factor": 0.99, "network.precision": args.precision,
-    })
-
-
-class Timed:
-    """Wraps a callable and keeps the wall time of every call made while `on`."""
-
-    def __init__(self, fn: Callable) -> None:
-        self.fn, self.times, self.on = fn, [], False
-
-    def __call__(self, *a, **kw):
-        if not self.on:
-            return self.fn(*a, **kw)
-        t = time.perf_counter()
-        out = self.fn(*a, **kw)
-        self.times.append(time.perf_counter() - t)
-        return out
-
-
-def ms(times: list[float]) -> dict[str, float]:
-    return {"mean_ms": 1e3 * statistics.fmean(times), "median_ms": 1e3 * statistics.median(times),
-            "calls": len(times)}
-
-
 # -- the compute floor --------------------------------------------------------------------
 
 def floor_steps(precision: str, plain: bool = False) -> tuple[Callable[[], None],
@@ -213,102 +161,6 @@ def run_ours(args: argparse.Namespace, steps: int, profile: bool = False,
     if profiler:
         out["profile"] = summarize_profile(profiler, wall, args.top)
     return out
-
-
-BUCKETS = {  # (file suffix, function name): where the time goes
-    "env.step (sim physics + render)": [("envs/race.py", "step")],
-    "agent.act (greedy forward, batch 1)": [("agents/dqn.py", "act")],
-    "replay.add": [("agents/replay.py", "add")],
-    "replay.sample": [("agents/replay.py", "sample")],
-    "agent.update (all of it)": [("agents/dqn.py", "update")],
-    "  backward": [("torch/_tensor.py", "backward")],
-    "  optimizer step": [("torch/optim/adam.py", "step")],
-    "  clip_grad_norm_": [("nn/utils/clip_grad.py", "clip_grad_norm_")],
-    "  batch_tensors (numpy -> torch)": [("agents/base.py", "batch_tensors")],
-    "QNetwork.forward (update's two + act's)": [("models/networks.py", "forward")],
-}
-
-TOP_LEVEL = ("env.step (sim physics + render)", "agent.act (greedy forward, batch 1)",
-             "replay.add", "replay.sample", "agent.update (all of it)")
-
-
-def summarize_profile(profiler: cProfile.Profile, wall: float, top: int) -> dict[str, Any]:
-    stats = pstats.Stats(profiler)
-    total = stats.total_tt
-    raw = stats.stats  # (file, line, name) -> (cc, nc, tt, ct, callers)
-    buckets = {}
-    for label, keys in BUCKETS.items():
-        ct = sum(v[3] for (f, _, name), v in raw.items()
-                 for suffix, fn in keys if f.endswith(suffix) and name == fn)
-        buckets[label] = {"seconds": ct, "share": ct / total if total else 0.0}
-    outer = sum(b["seconds"] for label, b in buckets.items() if label in TOP_LEVEL)
-    buckets["everything else (loop, wrappers, logging)"] = {
-        "seconds": total - outer, "share": (total - outer) / total if total else 0.0}
-    rows = sorted(raw.items(), key=lambda kv: kv[1][2], reverse=True)[:top]
-    top_items = [{"function": f"{Path(f).name}:{line}({name})", "calls": v[1],
-                  "tottime_s": v[2], "cumtime_s": v[3]} for (f, line, name), v in rows]
-    return {"profiled_seconds": total, "wall_seconds_with_profiler": wall,
-            "buckets": buckets, "top_by_tottime": top_items}
-
-
-# -- stable-baselines3 --------------------------------------------------------------------
-
-class MnihExtractor(BaseFeaturesExtractor):
-    """pixeldrive's MnihEncoder as an SB3 features extractor: the same layers, the same work."""
-
-    def __init__(self, observation_space: gym.spaces.Box, features_dim: int = 512) -> None:
-        super().__init__(observation_space, features_dim)
-        c, h, _ = observation_space.shape
-        self.encoder = MnihEncoder(c, h, width=1.0, features=features_dim)
-
-    def forward(self, observations: torch.Tensor) -> torch.Tensor:
-        return self.encoder(observations)
-
-
-class StepClock(BaseCallback):
-    def __init__(self, start: int, end: int) -> None:
-        super().__init__()
-        self.start, self.end, self.marks = start, end, {}
-        self.timed: Timed | None = None
-
-    def _on_step(self) -> bool:
-        n = self.num_timesteps
-        if n in (self.start, self.end):
-            self.marks[n] = time.perf_counter()
-            if self.timed:
-                self.timed.on = n == self.start
-        return True
-
-
-def run_sb3(args: argparse.Namespace, steps: int,
-            keep: dict[str, Any] | None = None) -> dict[str, Any]:
-    total = args.learning_starts + steps
-    cfg = config(args, total)
-    env = Discretize1053(make_env(cfg.env, discrete=False, max_steps=cfg.num_max_steps))
-    model = DQN(
-        "CnnPolicy", env, learning_rate=1e-4, buffer_size=args.buffer,
-        learning_starts=args.learning_starts, batch_size=BATCH, gamma=0.99,
-        train_freq=(TRAIN_EVERY, "step"), gradient_steps=1,
-        target_update_interval=1000 * TRAIN_EVERY, exploration_initial_eps=1.0,
-        exploration_final_eps=0.05, exploration_fraction=args.explore_steps / total,
-        max_grad_norm=10.0, optimize_memory_usage=False, seed=0, device="cpu", verbose=0,
-        policy_kwargs={"features_extractor_class": MnihExtractor,
-                       "features_extractor_kwargs": {"features_dim": 512},
-                       "net_arch": [], "normalize_images": False})
-    train = Timed(model.train)
-    model.train = train
-    clock = StepClock(args.learning_starts, total)
-    clock.timed = train
-    model.learn(total_timesteps=total, callback=clock)
-    if keep is not None:
-        keep["sb3"] = lambda: model.train(gradient_steps=1, batch_size=BATCH)
-    wall = clock.marks[total] - clock.marks[args.learning_starts]
-    ours_params = sum(p.numel() for p in build_q_network((4, 128, 128), 1053).parameters())
-    sb3_params = sum(p.numel() for p in model.q_net.parameters())
-    assert sb3_params == ours_params, (sb3_params, ours_params)
-    return {"env_steps": steps, "seconds": wall, "steps_per_s": steps / wall,
-            "updates": len(train.times), "train_call": ms(train.times),
-            "q_net_parameters": sb3_params}
 
 
 def paired(keep: dict[str, Callable[[], Any]], repeats: int, precision: str) -> dict[str, Any]:
