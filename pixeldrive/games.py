@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from pixeldrive.actuation import PROFILE_ACTUATORS
 from pixeldrive.capture import MatchMode
 
+from .road_follower import RoadFollowerConfig
 from .validation import ConfigError, validate_model
 
 GAMES_PACKAGE_DIR = "games"
@@ -225,6 +226,9 @@ class GameProfile(_Strict):
     focus: bool = True
     launch: LaunchConfig | None = None
     hud: dict[str, HudFieldConfig] = Field(default_factory=dict)  # e.g. speed, lap
+    # a scripted driver that follows the road in the picture (pixeldrive.road_follower), the
+    # teacher for imitation on this game; None: the game has none
+    road_follower: RoadFollowerConfig | None = None
     start_hint: str = ""  # how to start the game, shown when its window is missing
 
     _check_region = field_validator("region", "crop")(_check_region_text)
