@@ -66,9 +66,12 @@ launch:
     - {file: .torcs/config/screen.xml, section: Screen Properties, attribute: fullscreen, value: "no"}
     - {file: .torcs/config/sound.xml, section: Sound Settings, attribute: state, value: disabled}
     - {file: .torcs/config/sound.xml, section: Menu Music, attribute: enable, value: disabled}
-    # camera: the near chase view (F2's first), the sim's "chase" camera: the agent sees its car
-    - {file: .torcs/config/graph.xml, section: Display Mode/Player, attribute: camera, value: "0", kind: num}
+    # camera: the bumper view (F2's fifth, no car body): the road ahead fills the picture; the
+    # near chase view (camera 0) hides it behind the car. fov factor 0.3 instead of 2 draws
+    # less distant scenery: ~45 fps instead of ~14 with llvmpipe at 640x480 (TORCS's counter)
+    - {file: .torcs/config/graph.xml, section: Display Mode/Player, attribute: camera, value: "4", kind: num}
     - {file: .torcs/config/graph.xml, section: Display Mode/Player, attribute: camera head list, value: "0", kind: num}
+    - {file: .torcs/config/graph.xml, section: Graphic, attribute: fov factor, value: "0.3", kind: num}
     # the race: one human driver in car7-trb1 on {track}, {laps} laps
     - {file: .torcs/config/raceman/quickrace.xml, section: Tracks/1, attribute: name, value: "{track}"}
     - {file: .torcs/config/raceman/quickrace.xml, section: Tracks/1, attribute: category, value: "{category}"}
@@ -97,6 +100,23 @@ launch:
 hud:
   speed: {region: [350, 452, 50, 24], ink: [0, 0, 255], tolerance: 80, glyphs: torcs/glyphs/speed.npz}
   lap: {region: [58, 22, 38, 10], ink: [255, 255, 255], tolerance: 90, pattern: '(\d+)/\d+', glyphs: torcs/glyphs/lap.npz}
+
+# The scripted teacher (pixeldrive.road_follower) for this view: asphalt is gray (saturation
+# under 40, V 55-160) and smooth; walls are textured, edge lines and grass saturated. Rows are
+# fractions of the 480-pixel height: the horizon of the bumper view is at ~0.5.
+road_follower:
+  max_saturation: 40
+  min_value: 55
+  max_value: 160
+  max_texture: 6.0
+  near_row: 0.72
+  far_row: 0.54
+  horizon_row: 0.5
+  kp: 1.2
+  kh: 1.5
+  kd: 0.5
+  max_speed: 100
+  min_speed: 50
 
 start_hint: start TORCS on this display (`torcs &`) and begin a race (Race > Quick Race > New
   Race), or run with --headless to have it started; see docs/screen.md

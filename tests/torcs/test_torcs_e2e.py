@@ -98,7 +98,7 @@ def test_launch_drive_steer_restart_and_stop() -> None:
                 if os.environ.get("PIXELDRIVE_TORCS_FRAMES"):
                     np.savez(os.environ["PIXELDRIVE_TORCS_FRAMES"], fast=fast,
                              straight=straight, turned=turned)
-                # The chase camera follows the car's heading: steering pans the scenery.
+                # The camera follows the car's heading: steering pans the scenery.
                 assert _shift(straight, turned) > max(2.0, 5 * _shift(fast, straight))
                 launcher.restart()
                 launcher.wait_ready()
