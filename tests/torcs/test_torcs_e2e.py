@@ -42,13 +42,11 @@ def _grab(shot: mss.base.MSSBase, region: object) -> np.ndarray:
     return np.ascontiguousarray(img[:, :, 2::-1])  # BGRA -> RGB
 
 
-def _shift(a: np.ndarray, b: np.ndarray) -> float:
-    """Horizontal shift of the upper (scenery) half between two frames, in pixels."""
-    # Between the board (top left) and the map (top right), above the car: scenery only.
-    ga, gb = (cv2.cvtColor(f[90:230, 150:490], cv2.COLOR_RGB2GRAY).astype(np.float32)
-              for f in (a, b))
-    (dx, _dy), _ = cv2.phaseCorrelate(ga, gb)
-    return abs(dx)
+def _scenery_change(a: np.ndarray, b: np.ndarray) -> float:
+    """Mean gray change of the horizon band (hills, trees, walls) between two frames: small
+    while the car runs straight on, large once its heading swings (the camera turns with it)."""
+    ga, gb = (cv2.cvtColor(f[140:250], cv2.COLOR_RGB2GRAY).astype(np.float32) for f in (a, b))
+    return float(np.abs(ga - gb).mean())
 
 
 def _keys_down(display_name: str, names: list[str]) -> list[str]:
@@ -98,8 +96,9 @@ def test_launch_drive_steer_restart_and_stop() -> None:
                 if os.environ.get("PIXELDRIVE_TORCS_FRAMES"):
                     np.savez(os.environ["PIXELDRIVE_TORCS_FRAMES"], fast=fast,
                              straight=straight, turned=turned)
-                # The camera follows the car's heading: steering pans the scenery.
-                assert _shift(straight, turned) > max(2.0, 5 * _shift(fast, straight))
+                # The camera follows the car's heading: steering swings the scenery.
+                assert _scenery_change(straight, turned) > max(
+                    10.0, 3 * _scenery_change(fast, straight))
                 launcher.restart()
                 launcher.wait_ready()
                 restarted = _grab(shot, region)
