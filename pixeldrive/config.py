@@ -221,7 +221,8 @@ class TrainConfig(_Strict):
     seed: int = 0
     device: str = "cpu"
     num_threads: int | None = Field(None, ge=1, le=256)  # torch CPU threads (None: torch's own)
-    tensorboard: bool = False
+    tensorboard: bool = True  # TensorBoard event files in the run folder (pixeldrive.scalars)
+    wandb: str | None = None  # a W&B project to log the same scalars to (needs wandb)
 
     @property
     def discrete(self) -> bool:

@@ -8,6 +8,7 @@
                               `best`: the checkpoint of the best evaluation so far (most laps
                               completed, then highest return), saved when it is made
         report.json, report.png
+        events.out.tfevents.*  TensorBoard scalars keyed by env steps (pixeldrive.scalars)
 
 Stopping: the step or episode budget, the target score (mean return of the last 100
 episodes), Ctrl-C or SIGTERM (the first one finishes the step, writes a checkpoint and the
@@ -47,8 +48,11 @@ from .envs.factory import make_env
 from .envs.wrappers import mirror_action
 from .evaluate import eval_rank, evaluate
 from .fileio import atomic_write_text, truncate_jsonl
+from .scalars import ScalarLogger, learning_rates
 from .sim.seeds import parse_seed_list
 from .stopping import StopFlag
+
+SCALAR_INTERVAL = 1000  # env steps between two writes of the update scalars (and at episode ends)
 
 
 @dataclass
@@ -108,6 +112,7 @@ class Trainer:
         self.start_training_at = cfg.start_training_at
         self.losses: deque[float] = deque(maxlen=100)
         self.ckpt_dir = self.run_dir / "checkpoints"
+        self.scalars = ScalarLogger(self.run_dir, tensorboard=False)  # the real one in train()
         if resume:
             self._restore()
             # a budget or device given at resume is the run's config from now on
@@ -254,6 +259,7 @@ class Trainer:
         self.last_eval = {"steps": c.steps, "updates": c.updates, "train_time": train_time,
                           "eval_seconds": seconds, **summary}
         self._log("evals.jsonl", {**self.last_eval, "per_episode": result["per_episode"]})
+        self.scalars.evaluation(self.last_eval)
         return self.last_eval
 
     def _note_best(self) -> None:
@@ -301,6 +307,8 @@ class Trainer:
         d = cfg.demonstrations
         random_start = cfg.strategy.random_start and not (d and d.pretrain_updates)
         anneal = any(o.final_learning_rate is not None for o in cfg.optimizers().values())
+        self.scalars = ScalarLogger(self.run_dir, cfg.tensorboard, cfg.wandb,
+                                    cfg.model_dump(mode="json"), resume_step=c.steps or None)
         with StopFlag() as stop:
             try:
                 while self._done() is None and not stop.requested:
@@ -327,6 +335,9 @@ class Trainer:
                             m = agent.update(replay.sample(rm.sample_size))
                             c.updates += 1
                             self.losses.append(m.get("loss", m.get("critic_loss", 0.0)))
+                            self.scalars.update(m)
+                        if c.steps % SCALAR_INTERVAL == 0:
+                            self._write_update_scalars()
                         if next_eval is not None and c.steps >= next_eval:
                             self.run_eval()
                             self._note_best()
@@ -354,6 +365,7 @@ class Trainer:
                         self._note_best()
                 c.wall_time = self.elapsed()
                 self.save()
+                self.scalars.close()
                 from .report import write_report
                 write_report(self.run_dir)
         return {"stop_reason": c.stop_reason, "steps": c.steps, "episodes": c.episodes,
@@ -374,9 +386,16 @@ class Trainer:
                "wall_time": c.wall_time}
         c.episodes += 1
         self._log("episodes.jsonl", row)
+        self.scalars.episode(row)
+        self._write_update_scalars()
         if self.progress:
             self.progress({"kind": "episode", **row, "last_eval": self.last_eval,
                            "total_steps": self.cfg.total_steps})
+
+    def _write_update_scalars(self) -> None:
+        self.scalars.write_updates(self.counters.steps, self.counters.updates,
+                                   learning_rates(self.agent.optimizers()),
+                                   self.agent.exploration_value)
 
     def _tick(self, session_start: float, session_steps: int) -> None:
         c = self.counters
