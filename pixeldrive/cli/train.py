@@ -81,11 +81,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Copy the policy network of a checkpoint (the actor, or the Q network) "
         "into a checkpoint of its own under OUT, without critic, target networks or optimizer "
         "state: a third of the size, enough for `eval` and `play`, not for `--resume`. "
-        "With --eval, the JSON of `pixeldrive eval --out` is copied beside it as eval.json.",
+        "With --eval, the JSON of `pixeldrive eval --out` is copied beside it as eval.json. "
+        "--format onnx or torchscript writes the policy as one graph for other runtimes "
+        "instead (uint8 frames in, controls or Q values and their argmax out), with a model "
+        "card (README.md) beside it.",
         formatter_class=HelpFormatter)
     x.add_argument("checkpoint", help="checkpoint folder or run folder")
     x.add_argument("--out", required=True, help="folder to write into (e.g. models/pretrained)")
-    x.add_argument("--eval", metavar="FILE", help="an eval JSON to ship beside it")
+    x.add_argument("--eval", metavar="FILE", help="an eval JSON to ship beside it (onnx, "
+                   "torchscript: to quote in the model card)")
+    x.add_argument("--format", choices=("safetensors", "onnx", "torchscript"),
+                   default="safetensors", help="safetensors: a checkpoint pixeldrive loads; "
+                   "onnx, torchscript: policy.onnx / policy.pt for other runtimes")
     x.add_argument("--name", help="the exported checkpoint's folder name (default: the "
                    "source checkpoint's, e.g. step-000300000)")
     x.set_defaults(func=run_export)
@@ -299,6 +306,13 @@ def run_export(args: argparse.Namespace) -> int:
     from ..fileio import atomic_write_text
     from ..saved import export_policy
 
+    if args.format != "safetensors":
+        from ..export import export_model
+
+        path = export_model(args.checkpoint, args.out, args.format, args.eval)
+        console.print(f"policy written to {path} ({path.stat().st_size / 2**20:.1f} MiB), "
+                      f"model card {path.parent / 'README.md'}")
+        return 0
     cfg, ckpt = export_policy(args.checkpoint, args.out, args.name)
     out = Path(args.out)
     atomic_write_text(out / "config.yaml", dump_config(cfg))

@@ -10,6 +10,28 @@ import numpy as np
 from gymnasium import spaces
 
 
+def control_levels(n_steer: int, n_accel: int, n_brake: int
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The steer, accel and brake levels of `DiscretizeControls` (one accel level is full
+    throttle, one brake level no brake)."""
+    for name, n in (("n_steer", n_steer), ("n_accel", n_accel), ("n_brake", n_brake)):
+        if n < 1 or (name == "n_steer" and n < 2):
+            raise ValueError(f"{name} must be at least {2 if name == 'n_steer' else 1}, got {n}")
+    steer = np.linspace(-1.0, 1.0, n_steer, dtype=np.float32)
+    accel = np.linspace(0.0, 1.0, n_accel, dtype=np.float32) if n_accel > 1 \
+        else np.ones(1, np.float32)
+    brake = np.linspace(0.0, 1.0, n_brake, dtype=np.float32) if n_brake > 1 \
+        else np.zeros(1, np.float32)
+    return steer, accel, brake
+
+
+def control_table(n_steer: int, n_accel: int, n_brake: int) -> np.ndarray:
+    """`(n, 3)` float32: row i is the (steer, accel, brake) of discrete action i, in
+    `DiscretizeControls`' index order."""
+    s, a, b = np.meshgrid(*control_levels(n_steer, n_accel, n_brake), indexing="ij")
+    return np.stack([s.ravel(), a.ravel(), b.ravel()], axis=1).astype(np.float32)
+
+
 class DiscretizeControls(gym.ActionWrapper):
     """`Discrete(n_steer * n_accel * n_brake)` over evenly spaced control levels.
 
@@ -21,20 +43,12 @@ class DiscretizeControls(gym.ActionWrapper):
 
     def __init__(self, env: gym.Env, n_steer: int = 13, n_accel: int = 9, n_brake: int = 9):
         super().__init__(env)
-        for name, n in (("n_steer", n_steer), ("n_accel", n_accel), ("n_brake", n_brake)):
-            if n < 1 or (name == "n_steer" and n < 2):
-                raise ValueError(f"{name} must be at least {2 if name == 'n_steer' else 1}, got {n}")
-        self.steer_levels = np.linspace(-1.0, 1.0, n_steer, dtype=np.float32)
-        self.accel_levels = np.linspace(0.0, 1.0, n_accel, dtype=np.float32) if n_accel > 1 \
-            else np.ones(1, np.float32)
-        self.brake_levels = np.linspace(0.0, 1.0, n_brake, dtype=np.float32) if n_brake > 1 \
-            else np.zeros(1, np.float32)
+        self.steer_levels, self.accel_levels, self.brake_levels = control_levels(
+            n_steer, n_accel, n_brake)
         self.shape = (n_steer, n_accel, n_brake)
         self.action_space = spaces.Discrete(n_steer * n_accel * n_brake)
         # the whole table up front: action() is then one row lookup
-        s, a, b = np.meshgrid(self.steer_levels, self.accel_levels, self.brake_levels,
-                              indexing="ij")
-        self.table = np.stack([s.ravel(), a.ravel(), b.ravel()], axis=1).astype(np.float32)
+        self.table = control_table(n_steer, n_accel, n_brake)
 
     def action(self, action: int) -> np.ndarray:
         index = int(action)

@@ -186,7 +186,9 @@ def test_checkpoints_are_safetensors_and_json_and_load_without_unpickling(
     _, agent, ckpt = load_agent(str(run_dir))
     assert agent.act(np.zeros((2, 56, 56), np.uint8), explore=False) is not None
 
-    suffixes = {p.suffix for p in run_dir.rglob("*") if p.is_file()}
+    # (TensorBoard's event files are protocol buffers, named events.out.tfevents.TIME.HOST...)
+    suffixes = {p.suffix for p in run_dir.rglob("*")
+                if p.is_file() and not p.name.startswith("events.out.tfevents.")}
     assert suffixes <= {".yaml", ".jsonl", ".json", ".png", ".safetensors", ""}, suffixes
     for folder in (run_dir / "checkpoints").iterdir():
         if folder.is_dir():

@@ -1,0 +1,230 @@
+"""A checkpoint's policy as a file other runtimes load: ONNX or TorchScript, with a model card.
+
+The exported graph is the policy network alone, preprocessing included: it takes the stacked
+observation exactly as the env gives it (`uint8`, `(N, 4, 128, 128)`, 0..255; the network
+divides by 255 itself) and returns
+
+* continuous agents (DDPG, TD3): `controls`, `(N, 3)` float32 (steer −1..1, accel 0..1,
+  brake 0..1);
+* Q networks (the DQN family): `q_values`, `(N, n_actions)` float32, and `action`, `(N,)`
+  int64, their argmax; `action_table.csv` beside it maps an index to (steer, accel, brake).
+
+Beside the graph: `README.md` (the model card: what it is, inputs and outputs, the training
+config, the evaluation figures where there are some) and `config.yaml`.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import warnings
+from pathlib import Path
+from typing import Any
+
+import torch
+import yaml
+from torch import nn
+
+from .agents import Agent
+from .checkpoint import read_meta
+from .config import TrainConfig, dump_config
+from .envs.wrappers import control_table
+from .fileio import atomic_write_text
+from .saved import load_agent
+
+GRAPH_FORMATS = {"onnx": "policy.onnx", "torchscript": "policy.pt"}
+ONNX_OPSET = 17
+
+
+class PolicyGraph(nn.Module):
+    """The policy network as one graph: observations in, controls (or Q values and their
+    argmax) out; what `export_policy_graph` writes."""
+
+    def __init__(self, net: nn.Module, discrete: bool) -> None:
+        super().__init__()
+        self.net, self.discrete = net, discrete
+
+    def forward(self, obs: torch.Tensor):
+        out = self.net(obs).float()  # (the encoder scales uint8 frames by 1/255 itself)
+        if self.discrete:
+            return out, out.argmax(dim=1)
+        return out
+
+
+def policy_graph(agent: Agent) -> PolicyGraph:
+    """A float32 copy of the agent's policy network in evaluation mode: bf16 autocast, where
+    the encoder was trained with it, is left out of the graph (not every runtime has it)."""
+    net = copy.deepcopy(agent.policy_module()).float().eval()
+    for module in net.modules():
+        if getattr(module, "precision", None) == "bf16":
+            module.precision = "fp32"
+    return PolicyGraph(net, agent.discrete).eval()
+
+
+def output_names(discrete: bool) -> list[str]:
+    return ["q_values", "action"] if discrete else ["controls"]
+
+
+def export_policy_graph(agent: Agent, obs_shape: tuple[int, ...], obs_dtype: torch.dtype,
+                        path: Path, fmt: str) -> Path:
+    """Write the agent's policy as `fmt` (`onnx` or `torchscript`) to `path`, batch size free."""
+    graph = policy_graph(agent)
+    example = torch.zeros((1, *obs_shape), dtype=obs_dtype)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".tmp-{path.name}")
+    with torch.no_grad(), warnings.catch_warnings():
+        # the TorchScript-based exporters warn that torch.export is the new way; they need no
+        # extra package (torch.export's ONNX path needs onnxscript) and trace this graph fully
+        warnings.simplefilter("ignore", DeprecationWarning)
+        warnings.simplefilter("ignore", FutureWarning)
+        # the networks' own input-shape checks: fixed by the example, as they should be
+        warnings.simplefilter("ignore", torch.jit.TracerWarning)
+        if fmt == "onnx":
+            try:
+                import onnx  # noqa: F401  (torch's exporter needs it)
+            except ImportError as exc:
+                raise ImportError("--format onnx needs the onnx package: pip install "
+                                  "'pixeldrive[export]'") from exc
+            names = output_names(agent.discrete)
+            torch.onnx.export(graph, (example,), str(tmp), dynamo=False, input_names=["obs"],
+                              output_names=names, opset_version=ONNX_OPSET,
+                              dynamic_axes={n: {0: "batch"} for n in ["obs", *names]})
+        elif fmt == "torchscript":
+            torch.jit.save(torch.jit.trace(graph, example), str(tmp))
+        else:
+            raise ValueError(f"format must be one of {sorted(GRAPH_FORMATS)}, got {fmt!r}")
+    tmp.replace(path)
+    return path
+
+
+def export_model(name_or_path: str, out: str | Path, fmt: str,
+                 eval_file: str | Path | None = None) -> Path:
+    """Export a checkpoint's (or run's, or `pretrained`'s) policy as `fmt` into `out` with its
+    model card and config; returns the graph's path."""
+    if fmt not in GRAPH_FORMATS:
+        raise ValueError(f"--format must be one of {sorted(GRAPH_FORMATS)}, got {fmt!r}")
+    cfg, agent, ckpt = load_agent(name_or_path)
+    meta = read_meta(ckpt)
+    obs_shape = tuple(meta["obs_shape"])
+    pixels = cfg.env.obs_type == "pixels"
+    out = Path(out)
+    path = export_policy_graph(agent, obs_shape, torch.uint8 if pixels else torch.float32,
+                               out / GRAPH_FORMATS[fmt], fmt)
+    atomic_write_text(out / "config.yaml", dump_config(cfg))
+    if agent.discrete:
+        d = cfg.env.discrete
+        rows = [f"{i},{s:g},{a:g},{b:g}"
+                for i, (s, a, b) in enumerate(control_table(d.steer, d.accel, d.brake))]
+        atomic_write_text(out / "action_table.csv", "\n".join(["index,steer,accel,brake", *rows])
+                          + "\n")
+    evaluation = find_evaluation(ckpt, eval_file)
+    atomic_write_text(out / "README.md", model_card(cfg, meta, ckpt, path, obs_shape, pixels,
+                                                    evaluation))
+    return path
+
+
+def find_evaluation(ckpt: Path, eval_file: str | Path | None) -> dict[str, Any] | None:
+    """The evaluation to quote: `eval_file`, else an eval.json beside the checkpoint (a shipped
+    agent's), else the run's last evaluation (evals.jsonl of the run folder above it)."""
+    if eval_file is not None:
+        return json.loads(Path(eval_file).read_text())
+    for folder in (ckpt.parent, ckpt.parent.parent):
+        if (folder / "eval.json").is_file():
+            return json.loads((folder / "eval.json").read_text())
+        if (folder / "evals.jsonl").is_file():
+            from .fileio import read_jsonl
+
+            rows = read_jsonl(folder / "evals.jsonl")
+            if rows:
+                return rows[-1]
+    return None
+
+
+EVAL_LINES = (("episodes", "evaluation episodes", "{:.0f}"),
+              ("lap_completion_rate", "laps completed (share of episodes)", "{:.2f}"),
+              ("mean_progress", "mean progress (laps)", "{:.3f}"),
+              ("mean_speed", "mean speed (m/s)", "{:.1f}"),
+              ("speed_vs_expert", "speed vs the scripted expert", "{:.3f}"),
+              ("off_track_rate", "off-road rate", "{:.2f}"),
+              ("mean_return", "mean return", "{:.1f}"))
+
+
+def model_card(cfg: TrainConfig, meta: dict[str, Any], ckpt: Path, graph: Path,
+               obs_shape: tuple[int, ...], pixels: bool,
+               evaluation: dict[str, Any] | None) -> str:
+    """The README.md written beside an exported graph."""
+    e, discrete = cfg.env, meta.get("n_actions") is not None
+    counters = meta.get("counters") or {}
+    steps, demos = counters.get("steps", 0), counters.get("demo_steps", 0)
+    trained = (f"for {steps:,} env steps ({counters.get('updates', 0):,} updates)" if steps
+               else "without env steps") + (f", from {demos:,} demonstrated transitions"
+                                            if demos else "")
+    shape = ", ".join(["N", *map(str, obs_shape)])
+    obs_line = (f"`obs`: uint8 `({shape})`, 0..255: the last {e.stack} frames of the "
+                f"{e.camera} camera, gray, {e.size}×{e.size} (`pixeldrive.envs.preprocess."
+                "preprocess_frame`), oldest first — exactly Race-v0's observation. Scaling by "
+                "1/255 happens inside the graph." if pixels else
+                f"`obs`: float32 `({shape})`, the sim's low-dimensional state (obs_type: state).")
+    if discrete:
+        d = e.discrete
+        out_lines = [
+            f"- `q_values`: float32 `(N, {meta['n_actions']})`, one Q value per discrete action.",
+            "- `action`: int64 `(N,)`, the argmax of `q_values` (the greedy action).",
+            "",
+            f"Action index → controls (`action_table.csv` lists all {meta['n_actions']}): "
+            f"`index = (i_steer · {d.accel} + i_accel) · {d.brake} + i_brake`, with steer "
+            f"`linspace(-1, 1, {d.steer})[i_steer]` (0 = full left), accel "
+            f"`linspace(0, 1, {d.accel})[i_accel]`, brake `linspace(0, 1, {d.brake})[i_brake]`.",
+        ]
+    else:
+        out_lines = ["- `controls`: float32 `(N, 3)`: steer (−1 full left … 1 full right), "
+                     "accel (0..1), brake (0..1) — Race-v0's action."]
+    run = "python -c \"import onnxruntime as ort, numpy as np; " \
+        "s = ort.InferenceSession('policy.onnx'); " \
+        f"print(s.run(None, {{'obs': np.zeros((1, {', '.join(map(str, obs_shape))}), " \
+        f"np.{'uint8' if pixels else 'float32'})}}))\"" if graph.suffix == ".onnx" else \
+        "python -c \"import torch; m = torch.jit.load('policy.pt'); " \
+        f"print(m(torch.zeros(1, {', '.join(map(str, obs_shape))}, " \
+        f"dtype=torch.{'uint8' if pixels else 'float32'})))\""
+    lines = [
+        f"# pixeldrive {cfg.algorithm} policy ({graph.name})",
+        "",
+        f"A {cfg.algorithm.upper()} driving policy of pixeldrive, trained on the built-in sim "
+        f"(`pixeldrive/Race-v0`, {e.difficulty} tracks {e.track_seeds}) {trained}"
+        + (". It drives from pixels alone." if pixels else ", from the sim's state vector."),
+        "",
+        f"Exported from `{meta.get('exported_from', str(ckpt))}`: the policy network alone "
+        "(no critic, target networks or optimizer state), float32.",
+        "",
+        "## Inputs",
+        "",
+        f"- {obs_line}",
+        "",
+        "## Outputs",
+        "",
+        *out_lines,
+        "",
+        "## Use",
+        "",
+        "```",
+        run,
+        "```",
+        "",
+        "In pixeldrive itself the safetensors checkpoint is what `pixeldrive eval` and "
+        "`pixeldrive play` load; this file is for other runtimes.",
+        "",
+    ]
+    if evaluation:
+        lines += ["## Evaluation", "",
+                  "Held-out tracks, grid start, no exploration (the run's or the shipped "
+                  "eval.json's figures):", "",
+                  "| figure | value |", "|---|---|"]
+        lines += [f"| {label} | {fmt.format(evaluation[k])} |" for k, label, fmt in EVAL_LINES
+                  if evaluation.get(k) is not None]
+        lines.append("")
+    train = {k: v for k, v in cfg.model_dump(mode="json").items()
+             if k in ("algorithm", "total_steps", "seed", "discount_factor", "network",
+                      "replay_memory", "start_training_at", "demonstrations")}
+    lines += ["## Training config", "", "The main fields (all of them in `config.yaml`):", "",
+              "```yaml", yaml.safe_dump(train, sort_keys=False).rstrip(), "```", ""]
+    return "\n".join(lines)
