@@ -128,6 +128,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "timestamp column nor time-stamped file names exist")
     m.add_argument("--force", action="store_true", help="replace an existing dataset in --out")
     m.set_defaults(func=run_import)
+    x = dsub.add_parser(
+        "export", help="write a dataset in another library's format (Minari)",
+        description="Write the dataset as a Minari dataset, by Minari's own writer: the stacked "
+        "observations the env returned (lossless), actions, rewards, terminations, truncations "
+        "and the numeric info fields; `minari.load_dataset(ID)` then reads it (with "
+        "MINARI_DATASETS_PATH set to --out). Needs `pip install 'pixeldrive[minari]'`.",
+        formatter_class=fmt)
+    x.add_argument("dataset", help=DATASET_HELP)
+    x.add_argument("--format", choices=("minari",), default="minari", help="the target format")
+    x.add_argument("--out", metavar="DIR", help="the Minari datasets root to write under "
+                   "(default: Minari's, $MINARI_DATASETS_PATH or ~/.minari/datasets)")
+    x.add_argument("--id", dest="dataset_id", metavar="ID", help="the Minari dataset id "
+                   "(default: pixeldrive/<folder name>-v0)")
+    x.set_defaults(func=run_export)
     d.set_defaults(func=lambda args: d.print_help() or 2)
 
 
@@ -370,4 +384,20 @@ def run_import(args: argparse.Namespace) -> int:
                           fps=args.fps, on_row=row)
     console.print(f"imported {s.steps + 1} frames ({s.steps} steps) as episode {s.index} of "
                   f"{args.out} → {s.path.name}")
+    return 0
+
+
+def run_export(args: argparse.Namespace) -> int:
+    from ..data.minari_export import default_dataset_id, export_minari
+
+    bar = progress_bar("export")
+    task = bar.add_task("export", total=None, status="")
+    with bar:
+        data = export_minari(args.dataset, args.out, args.dataset_id,
+                             on_episode=lambda k, n: bar.update(task, completed=k, total=n))
+    dataset_id = args.dataset_id or default_dataset_id(args.dataset)
+    where = f"MINARI_DATASETS_PATH={args.out} " if args.out else ""
+    console.print(f"wrote Minari dataset {dataset_id} ({data.total_episodes} episodes, "
+                  f"{data.total_steps} steps); read it with {where}python -c \"import minari; "
+                  f"print(minari.load_dataset('{dataset_id}'))\"")
     return 0
