@@ -18,6 +18,7 @@ from gymnasium import spaces
 
 from pixeldrive.actuation import ACTION_HIGH, ACTION_LOW
 
+from .. import RACE_MAX_STEPS
 from ..reward.formula import torcs_formula
 from ..sim import CAMERAS, DIFFICULTIES, Camera, CameraSpec, GroundTruth, RaceSim, get_scene
 from ..sim.world import RANGE_ANGLES_DEG, RANGE_MAX
@@ -89,7 +90,7 @@ class RaceEnv(gym.Env):
         physics_dt: float = 0.02,
         action_repeat: int = 5,
         laps: int = 1,
-        max_steps: int = 3000,
+        max_steps: int = RACE_MAX_STEPS,
         reward: str | RewardFn = "torcs",
         speed_unit: float = 10.0,
         offroad_penalty: float = 20.0,

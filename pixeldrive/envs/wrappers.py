@@ -83,6 +83,18 @@ class Discretize1053(DiscretizeControls):
         super().__init__(env, 13, 9, 9)
 
 
+class SymmetricActions(gym.wrappers.RescaleAction):
+    """Race-v0's controls on [-1, 1]³, for libraries that expect a symmetric action box (SB3
+    warns otherwise, and its noise and tanh-squashed policies assume one): steer as it is,
+    accel and brake mapped from [-1, 1] onto [0, 1] (−1 = released, 1 = fully pressed).
+    gymnasium's `RescaleAction(env, -1, 1)` with float32 bounds; no arguments, so rl-zoo's
+    `env_wrapper` can name it alone."""
+
+    def __init__(self, env: gym.Env) -> None:
+        one = np.ones(env.action_space.shape, np.float32)
+        super().__init__(env, min_action=-one, max_action=one)
+
+
 class ControlDisturbance(gym.ActionWrapper):
     """Adds slowly drifting noise to the executed controls (the commanded ones stay as given).
 
