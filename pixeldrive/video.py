@@ -1,25 +1,77 @@
-"""Videos of episodes: what the cameras showed, as mp4."""
+"""Videos of episodes: what the cameras showed, as mp4, optionally with a HUD of the drive.
+
+The codec is H.264 (`avc1`, what every browser plays) where this OpenCV build has an encoder
+for it, else MPEG-4 part 2 (`mp4v`: VLC and ffmpeg play it, browsers do not). The
+opencv-python-headless wheels ship no H.264 encoder (its licence), so there it is mp4v;
+OpenCV built against a system ffmpeg with libx264 or openh264 gives H.264. (The wheels' VP9
+encoder, which browsers play too, encodes about a hundred times slower than mp4v: no choice
+for a video written while driving.)
+"""
 
 from __future__ import annotations
 
 import os
+import sys
+import tempfile
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
 
+H264_FOURCCS = ("avc1", "H264")
+FALLBACK_FOURCC = "mp4v"
+
+
+@contextmanager
+def _quiet_stderr() -> Iterator[None]:
+    """ffmpeg reports each encoder it cannot open straight to file descriptor 2: a probe
+    for one that is missing should not print a page of errors."""
+    sys.stderr.flush()
+    saved, devnull = os.dup(2), os.open(os.devnull, os.O_WRONLY)
+    level = cv2.utils.logging.getLogLevel()
+    try:
+        os.dup2(devnull, 2)
+        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+        yield
+    finally:
+        cv2.utils.logging.setLogLevel(level)
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
+
+
+@lru_cache(maxsize=1)
+def h264_fourcc() -> str | None:
+    """The fourcc that opens an H.264 encoder in this OpenCV build, or None (probed once)."""
+    with tempfile.TemporaryDirectory() as folder, _quiet_stderr():
+        for fourcc in H264_FOURCCS:
+            probe = cv2.VideoWriter(os.path.join(folder, "probe.mp4"),
+                                    cv2.VideoWriter_fourcc(*fourcc), 10, (64, 64))
+            opened = probe.isOpened()
+            probe.release()
+            if opened:
+                return fourcc
+    return None
+
 
 class VideoWriter:
-    """An mp4 written to a temporary name and renamed on close, so no half file remains."""
+    """An mp4 written to a temporary name and renamed on close, so no half file remains.
+    `fourcc` is the codec it writes: H.264 where OpenCV has it, else mp4v (module docstring)."""
 
     def __init__(self, path: str | os.PathLike, fps: float, size: tuple[int, int]) -> None:
         self.path = Path(path)
         if self.path.parent and not self.path.parent.exists():
             raise FileNotFoundError(f"video folder {self.path.parent} does not exist")
         self._tmp = self.path.with_name(f".{self.path.stem}.partial{self.path.suffix or '.mp4'}")
-        self._writer = cv2.VideoWriter(str(self._tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, size)
+        self.fourcc = h264_fourcc() or FALLBACK_FOURCC
+        self._writer = cv2.VideoWriter(str(self._tmp), cv2.VideoWriter_fourcc(*self.fourcc),
+                                       fps, size)
         if not self._writer.isOpened():
-            raise RuntimeError(f"cannot open a video writer for {self.path} (codec mp4v)")
+            raise RuntimeError(f"cannot open a video writer for {self.path} (codec {self.fourcc})")
         self.frames = 0
 
     def write(self, rgb: np.ndarray) -> None:
@@ -32,3 +84,46 @@ class VideoWriter:
             os.replace(self._tmp, self.path)
         elif self._tmp.exists():
             self._tmp.unlink()
+
+
+class DriveHud:
+    """Speed, lap and step drawn in a corner of each video frame, from the env's info.
+
+    Hand it to `run_episode`: `on_reset` and `on_step` keep the newest info, `on_frame` draws
+    it onto the frame `env.render()` gave before the next step (the state that frame shows).
+    """
+
+    def __init__(self, write) -> None:
+        self._write = write
+        self._info: Mapping[str, Any] = {}
+
+    def on_reset(self, obs: Any, info: Mapping[str, Any]) -> None:
+        self._info = info
+
+    def on_step(self, step: Any, stats: Any) -> None:
+        self._info = step.info
+
+    def lines(self) -> list[str]:
+        i = self._info
+        return [f"{float(i.get('speed', 0.0)) * 3.6:5.0f} km/h",
+                f"lap {int(i.get('lap', 0)) + 1}  {float(i.get('laps_done', 0.0)):.2f}",
+                f"step {int(i.get('steps', 0))}"]
+
+    def on_frame(self, rgb: np.ndarray) -> None:
+        self._write(draw_hud(rgb, self.lines()))
+
+
+def draw_hud(rgb: np.ndarray, lines: list[str]) -> np.ndarray:
+    """A copy of `rgb` with `lines` in white on a dark box in the top-left corner."""
+    out = np.ascontiguousarray(rgb).copy()
+    scale = max(0.35, out.shape[0] / 720)
+    thickness = 1 if scale < 0.8 else 2
+    height = int(22 * scale) + 4
+    width = max(cv2.getTextSize(t, cv2.FONT_HERSHEY_SIMPLEX, scale, thickness)[0][0]
+                for t in lines) + 10
+    box = out[:height * len(lines) + 6, :width]
+    box[:] = (box * 0.35).astype(np.uint8)  # darkened, so the text reads on sky or grass
+    for k, text in enumerate(lines):
+        cv2.putText(out, text, (5, height * (k + 1)), cv2.FONT_HERSHEY_SIMPLEX, scale,
+                    (255, 255, 255), thickness, cv2.LINE_AA)
+    return out

@@ -73,20 +73,21 @@ def run_play(args: argparse.Namespace) -> int:
     from ..envs.factory import make_env
     from ..episodes import run_episodes
     from ..saved import load_agent
-    from ..video import VideoWriter
+    from ..video import DriveHud, VideoWriter
 
     set_threads(args.torch_threads)
     cfg, agent, ckpt = load_agent(args.checkpoint, args.device)
     env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True,
                    track_seeds=[args.track_seed],
                    render_mode="rgb_array" if args.video else None)
-    writer = None
+    writer, hooks = None, {}
     if args.video:
         size = env.unwrapped.render_size
         writer = VideoWriter(args.video, env.metadata.get("render_fps", 10), size)
+        hud = DriveHud(writer.write)  # speed, lap and step in the corner of every frame
+        hooks = {"on_reset": hud.on_reset, "on_step": hud.on_step, "on_frame": hud.on_frame}
     try:
-        for st in run_episodes(env, agent.greedy(), args.episodes, seed=0,
-                               on_frame=writer.write if writer else None):
+        for st in run_episodes(env, agent.greedy(), args.episodes, seed=0, **hooks):
             lap = f"{st.lap_time:.1f} s" if st.lap_time is not None else "—"
             console.print(f"episode {st.episode}: track {st.track_seed}  lap {lap}  progress "
                           f"{st.laps_done:.2f} laps  mean speed {st.mean_speed * 3.6:.0f} km/h  "
