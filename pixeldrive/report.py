@@ -1,5 +1,6 @@
-"""The end-of-run report: a JSON summary and a plot of return per episode with its 100-episode
-mean (and the held-out evaluations), redrawn by `pixeldrive report RUN`."""
+"""The end-of-run report: a JSON summary and a plot against env steps of the return per episode
+with its 100-episode mean, the held-out evaluations, and the loss, exploration and throughput
+where the run logged them, redrawn by `pixeldrive report RUN`."""
 
 from __future__ import annotations
 
@@ -49,6 +50,32 @@ def write_report(run_dir: str | Path) -> dict[str, Any]:
     return summary
 
 
+def throughput(episodes: list[dict[str, Any]]) -> list[tuple[int, float]]:
+    """(env steps, env steps per wall-clock second since the previous episode's end), from the
+    second episode on; evaluations and checkpoints fall inside these seconds. A resume (the
+    clock restarting lower) gives no point."""
+    out = []
+    for a, b in zip(episodes, episodes[1:], strict=False):
+        dt = b["wall_time"] - a["wall_time"]
+        if dt > 0 and b["steps"] > a["steps"]:
+            out.append((b["steps"], (b["steps"] - a["steps"]) / dt))
+    return out
+
+
+def panels(episodes: list[dict[str, Any]], evals: list[dict[str, Any]]) -> list[str]:
+    """The report's panels, in order: the return always; the others where the run logged them."""
+    names = ["return"]
+    if evals:
+        names.append("evaluation")
+    if any(e.get("loss") is not None for e in episodes):
+        names.append("loss")
+    if any(e.get("exploration") is not None for e in episodes):
+        names.append("exploration")
+    if throughput(episodes):
+        names.append("throughput")
+    return names
+
+
 def plot(run_dir: Path, summary: dict[str, Any]) -> Path:
     import matplotlib
 
@@ -57,29 +84,46 @@ def plot(run_dir: Path, summary: dict[str, Any]) -> Path:
 
     episodes = read_jsonl(run_dir / "episodes.jsonl")
     evals = summary["evaluations"]
-    fig, axes = plt.subplots(1, 2 if evals else 1, figsize=(12 if evals else 7, 4.2),
-                             squeeze=False)
-    ax = axes[0][0]
-    if episodes:
-        x = [e["episode"] for e in episodes]
-        ax.plot(x, [e["return"] for e in episodes], lw=0.6, alpha=0.5, label="return")
-        ax.plot(x, [e["mean100"] for e in episodes], lw=1.8, label="100-episode mean")
-    ax.set_xlabel("episode")
-    ax.set_ylabel("return")
-    ax.set_title(f"{run_dir.name}: return per episode")
-    ax.grid(alpha=0.3)
-    if episodes:
-        ax.legend(loc="upper left")
-    if evals:
-        ax2 = axes[0][1]
-        steps = [e["steps"] for e in evals]
-        ax2.plot(steps, [e["mean_progress"] for e in evals], "o-", label="mean progress (laps)")
-        ax2.plot(steps, [e["lap_completion_rate"] for e in evals], "s-",
-                 label="lap completion rate")
-        ax2.set_xlabel("env steps")
-        ax2.set_title("held-out tracks, no exploration")
-        ax2.grid(alpha=0.3)
-        ax2.legend(loc="upper left")
+    names = panels(episodes, evals)
+    cols = min(3, len(names))
+    rows = -(-len(names) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.8 * rows), squeeze=False)
+    for ax in axes.flat[len(names):]:
+        ax.set_visible(False)
+    steps = [e["steps"] for e in episodes]
+    for ax, name in zip(axes.flat, names, strict=False):  # (the grid may have spare axes)
+        ax.set_xlabel("env steps")
+        ax.grid(alpha=0.3)
+        if name == "return":
+            if episodes:
+                ax.plot(steps, [e["return"] for e in episodes], lw=0.6, alpha=0.5,
+                        label="return")
+                ax.plot(steps, [e["mean100"] for e in episodes], lw=1.8,
+                        label="100-episode mean")
+                ax.legend(loc="upper left")
+            ax.set_ylabel("return")
+            ax.set_title(f"{run_dir.name}: return per episode")
+        elif name == "evaluation":
+            x = [e["steps"] for e in evals]
+            ax.plot(x, [e["mean_progress"] for e in evals], "o-", label="mean progress (laps)")
+            ax.plot(x, [e["lap_completion_rate"] for e in evals], "s-",
+                    label="lap completion rate")
+            ax.set_title("held-out tracks, no exploration")
+            ax.legend(loc="upper left")
+        elif name == "loss":
+            pts = [(e["steps"], e["loss"]) for e in episodes if e.get("loss") is not None]
+            ax.plot(*zip(*pts, strict=True), lw=1.0)
+            ax.set_yscale("log" if all(v > 0 for _, v in pts) else "linear")
+            ax.set_title("loss (last 100 updates; DDPG/TD3: critic)")
+        elif name == "exploration":
+            pts = [(e["steps"], e["exploration"]) for e in episodes
+                   if e.get("exploration") is not None]
+            ax.plot(*zip(*pts, strict=True), lw=1.2)
+            ax.set_title("exploration (ε, or the noise scale)")
+        else:
+            ax.plot(*zip(*throughput(episodes), strict=True), lw=0.8)
+            ax.set_ylabel("env steps / s")
+            ax.set_title("throughput (wall clock, evaluations included)")
     fig.tight_layout()
     out = run_dir / "report.png"
     tmp = run_dir / ".report.tmp.png"
