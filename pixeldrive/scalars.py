@@ -80,15 +80,16 @@ class ScalarLogger:
             self._sums[k] = self._sums.get(k, 0.0) + float(v)
         self._updates += 1
 
-    def write_updates(self, steps: int, updates: int, learning_rates: Mapping[str, float],
-                      exploration: float | None) -> None:
-        """The mean of each update metric since the last call, the learning rates, the
-        exploration rate, and updates and env steps per second since the last call."""
+    def write_updates(self, steps: int, updates: int, agent: Any) -> None:
+        """The mean of each update metric since the last call, the agent's learning rates
+        (`train/learning_rate/<optimizer>`) and exploration rate, and updates and env steps
+        per second since the last call."""
         now = time.perf_counter()
         row: dict[str, float | None] = {f"train/{k}": v / self._updates
                                         for k, v in self._sums.items()} if self._updates else {}
-        row.update({f"train/learning_rate/{k}": v for k, v in learning_rates.items()})
-        row["train/exploration"] = exploration
+        row.update({f"train/learning_rate/{k}": v
+                    for k, v in learning_rates(agent.optimizers()).items()})
+        row["train/exploration"] = agent.exploration_value
         if self._mark is not None and now > self._mark[0] and steps > self._mark[1]:
             dt = now - self._mark[0]
             row["time/env_steps_per_s"] = (steps - self._mark[1]) / dt

@@ -48,7 +48,7 @@ from .envs.factory import make_env
 from .envs.wrappers import mirror_action
 from .evaluate import eval_rank, evaluate
 from .fileio import atomic_write_text, truncate_jsonl
-from .scalars import ScalarLogger, learning_rates
+from .scalars import ScalarLogger
 from .sim.seeds import parse_seed_list
 from .stopping import StopFlag
 
@@ -337,7 +337,7 @@ class Trainer:
                             self.losses.append(m.get("loss", m.get("critic_loss", 0.0)))
                             self.scalars.update(m)
                         if c.steps % SCALAR_INTERVAL == 0:
-                            self._write_update_scalars()
+                            self.scalars.write_updates(c.steps, c.updates, agent)
                         if next_eval is not None and c.steps >= next_eval:
                             self.run_eval()
                             self._note_best()
@@ -387,15 +387,10 @@ class Trainer:
         c.episodes += 1
         self._log("episodes.jsonl", row)
         self.scalars.episode(row)
-        self._write_update_scalars()
+        self.scalars.write_updates(c.steps, c.updates, self.agent)
         if self.progress:
             self.progress({"kind": "episode", **row, "last_eval": self.last_eval,
                            "total_steps": self.cfg.total_steps})
-
-    def _write_update_scalars(self) -> None:
-        self.scalars.write_updates(self.counters.steps, self.counters.updates,
-                                   learning_rates(self.agent.optimizers()),
-                                   self.agent.exploration_value)
 
     def _tick(self, session_start: float, session_steps: int) -> None:
         c = self.counters
