@@ -23,42 +23,20 @@ import argparse
 import json
 import statistics
 import tempfile
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import onnxruntime as ort
 import torch
 from host import host
+from precision import per_call_ms
 
-from pixeldrive.controllers import sim_controller
-from pixeldrive.envs.race import RaceEnv
-from pixeldrive.export import export_model, policy_graph
+from pixeldrive.export import expert_observations, export_model, policy_graph
 from pixeldrive.fileio import atomic_write_text
 from pixeldrive.saved import load_agent
 
 ROOT = Path(__file__).resolve().parents[1]
 AGENTS = ("pretrained", "pretrained/d3qn-scratch")
-
-
-def sim_frames(n: int) -> np.ndarray:
-    env = RaceEnv(track_seed=3)
-    drive = sim_controller("expert", env)
-    obs, _ = env.reset(seed=0)
-    frames = [obs]
-    while len(frames) < n:
-        obs, _, term, trunc, _ = env.step(drive(obs))
-        frames.append(obs if not (term or trunc) else env.reset()[0])
-    env.close()
-    return np.stack(frames)
-
-
-def per_call_ms(fn: Callable[[], object], repeats: int) -> float:
-    start = time.perf_counter()
-    for _ in range(repeats):
-        fn()
-    return (time.perf_counter() - start) / repeats * 1000.0
 
 
 def measure(name: str, frames: np.ndarray, args: argparse.Namespace, tmp: Path) -> dict:
@@ -118,7 +96,7 @@ def main() -> int:
         ap.error("--rounds, --repeats, --threads and --frames must each be at least 1")
     torch.set_num_threads(args.threads)
     machine = host("cpu")
-    frames = sim_frames(args.frames)
+    frames = expert_observations(args.frames)
     with tempfile.TemporaryDirectory() as tmp:
         rows = [measure(name, frames, args, Path(tmp)) for name in AGENTS]
     results = {"benchmark": "export_latency", "machine": machine,

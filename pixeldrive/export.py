@@ -21,6 +21,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 import yaml
 from torch import nn
@@ -49,6 +50,23 @@ class PolicyGraph(nn.Module):
         if self.discrete:
             return out, out.argmax(dim=1)
         return out
+
+
+def expert_observations(n: int, track_seed: int | str = 3) -> np.ndarray:
+    """`(n, 4, 128, 128)` uint8: Race-v0's observations while the expert drives, from its
+    reset on; real frames to check an exported graph against torch on."""
+    from .controllers import sim_controller
+    from .envs.race import RaceEnv
+
+    env = RaceEnv(track_seed=track_seed)
+    drive = sim_controller("expert", env)
+    obs, _ = env.reset(seed=0)
+    frames = [obs]
+    while len(frames) < n:
+        obs, _, terminated, truncated, _ = env.step(drive(obs))
+        frames.append(env.reset()[0] if terminated or truncated else obs)
+    env.close()
+    return np.stack(frames)
 
 
 def policy_graph(agent: Agent) -> PolicyGraph:

@@ -14,9 +14,12 @@ import torch
 from pixeldrive.agents import make_agent
 from pixeldrive.cli import main
 from pixeldrive.config import load_config
-from pixeldrive.controllers import sim_controller
-from pixeldrive.envs.race import RaceEnv
-from pixeldrive.export import export_model, export_policy_graph, policy_graph
+from pixeldrive.export import (
+    expert_observations,
+    export_model,
+    export_policy_graph,
+    policy_graph,
+)
 from pixeldrive.saved import load_agent
 
 FRAMES = 120
@@ -24,18 +27,7 @@ FRAMES = 120
 
 @pytest.fixture(scope="module")
 def sim_frames() -> np.ndarray:
-    """`FRAMES` stacked observations of the expert driving a track, plus a few at reset."""
-    env = RaceEnv(track_seed=3)
-    drive = sim_controller("expert", env)
-    obs, _ = env.reset(seed=0)
-    frames = [obs]
-    while len(frames) < FRAMES:
-        obs, _, term, trunc, _ = env.step(drive(obs))
-        frames.append(obs)
-        if term or trunc:
-            obs, _ = env.reset()
-    env.close()
-    return np.stack(frames)
+    return expert_observations(FRAMES)
 
 
 def tiny_agent(preset: str):
