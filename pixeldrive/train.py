@@ -4,9 +4,7 @@
         config.yaml           the resolved config (every field)
         episodes.jsonl        one line per episode
         evals.jsonl           one line per evaluation on the held-out tracks
-        checkpoints/          step-XXXXXXXXX folders, `latest` (see pixeldrive.checkpoint) and
-                              `best`: the checkpoint of the best evaluation so far (most laps
-                              completed, then highest return), saved when it is made
+        checkpoints/          step-XXXXXXXXX folders, `latest` and `best` (the best evaluation's)
         report.json, report.png
         events.out.tfevents.*  TensorBoard scalars keyed by env steps (pixeldrive.scalars)
 

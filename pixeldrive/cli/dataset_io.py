@@ -1,0 +1,43 @@
+"""`pixeldrive dataset import` and `dataset export`: frames into a dataset, a dataset out to
+another library's format (the parsers are in data.py)."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import console, ctrl_c_at_step_boundary, progress_bar
+
+
+def run_import(args: argparse.Namespace) -> int:
+    from ..data import import_folder
+
+    bar = progress_bar("import")
+    task = bar.add_task("import", total=None, status="")
+
+    def row(k: int, n: int) -> None:
+        check_ctrl_c()
+        bar.update(task, completed=k, total=n)
+
+    with bar, ctrl_c_at_step_boundary() as check_ctrl_c:
+        s = import_folder(args.images_dir, args.csv, args.mapping, out=args.out,
+                          preset=args.preset, force=args.force, raw=args.raw, size=args.size,
+                          fps=args.fps, on_row=row)
+    console.print(f"imported {s.steps + 1} frames ({s.steps} steps) as episode {s.index} of "
+                  f"{args.out} → {s.path.name}")
+    return 0
+
+
+def run_export(args: argparse.Namespace) -> int:
+    from ..data.minari_export import default_dataset_id, export_minari
+
+    bar = progress_bar("export")
+    task = bar.add_task("export", total=None, status="")
+    with bar:
+        data = export_minari(args.dataset, args.out, args.dataset_id,
+                             on_episode=lambda k, n: bar.update(task, completed=k, total=n))
+    dataset_id = args.dataset_id or default_dataset_id(args.dataset)
+    where = f"MINARI_DATASETS_PATH={args.out} " if args.out else ""
+    console.print(f"wrote Minari dataset {dataset_id} ({data.total_episodes} episodes, "
+                  f"{data.total_steps} steps); read it with {where}python -c \"import minari; "
+                  f"print(minari.load_dataset('{dataset_id}'))\"")
+    return 0
