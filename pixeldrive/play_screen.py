@@ -20,7 +20,7 @@ import numpy as np
 
 from .games import GameProfile, load_profile
 
-Policy = Literal["checkpoint", "random", "keyboard-passthrough"]
+Policy = Literal["checkpoint", "random", "full-throttle", "keyboard-passthrough"]
 POLICIES: tuple[str, ...] = get_args(Policy)
 _STATUS_EVERY = 2.0  # seconds between status lines
 
@@ -42,6 +42,7 @@ class EpisodeReport:
     max_speed_kmh: float | None = None
     mean_speed_kmh: float | None = None
     off_road_steps: int | None = None  # steps the reward source said the car was off the road
+    clean_laps: int | None = None  # laps completed without one off-road step
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -138,6 +139,9 @@ def _make_policy(kind: str, env: Any, agent: Any, seed: int = 0
             state["left"] -= 1
             return state["action"]
         return random_policy
+    if kind == "full-throttle":
+        # the baseline any driver must beat: accelerator down, wheel straight, no brake
+        return lambda obs: np.array([0.0, 1.0, 0.0], np.float32)
     return lambda obs: np.zeros(3, np.float32)
 
 
@@ -213,6 +217,8 @@ class HudStats:
         self.speeds: list[float] = []
         self.lap_marks: list[float] = []  # times the counter moved on, the first included
         self.off_road = 0
+        self.clean_laps = 0
+        self._off_this_lap = False
         self._lap: int | None = None
         self._candidate: tuple[int, int] | None = None  # (value, steps seen)
         self.has_laps = self.has_speed = self.has_off_road = False
@@ -227,6 +233,7 @@ class HudStats:
         if "off_road" in reward_info:
             self.has_off_road = True
             self.off_road += bool(reward_info["off_road"])
+            self._off_this_lap |= bool(reward_info["off_road"])
         lap = hud.get("lap")
         if lap is None or lap < 1:
             self._candidate = None
@@ -236,7 +243,10 @@ class HudStats:
         if seen < self.stable:
             return
         if self._lap is None or lap == self._lap + 1:
+            if self._lap is not None and not self._off_this_lap:
+                self.clean_laps += 1
             self._lap = lap
+            self._off_this_lap = False
             self.lap_marks.append(t)
 
     def fields(self) -> dict[str, Any]:
@@ -248,6 +258,7 @@ class HudStats:
             "max_speed_kmh": max(speeds) if speeds else None,
             "mean_speed_kmh": round(float(np.mean(speeds)), 1) if speeds else None,
             "off_road_steps": self.off_road if self.has_off_road else None,
+            "clean_laps": self.clean_laps if self.has_off_road and self.has_laps else None,
         }
 
 

@@ -40,8 +40,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="a shipped profile (pixeldrive, torcs) or a profile YAML file")
     g.add_argument("--policy", choices=POLICIES, default=None,
                    help="checkpoint (default when --checkpoint is given), random (default "
-                   "otherwise: checks capture, keys and resets end to end) or "
-                   "keyboard-passthrough (you drive; the loop sends nothing and measures)")
+                   "otherwise: checks capture, keys and resets end to end), full-throttle "
+                   "(accelerator down, wheel straight: the baseline) or keyboard-passthrough (you drive; the loop sends nothing and measures)")
     g.add_argument("--headless", action="store_true",
                    help="run on a private virtual display (Xvfb) and start the game there "
                    "when its profile can (the built-in window can)")
@@ -52,6 +52,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "g-track-1 for torcs; default: the profile's)")
     g.add_argument("--json", action="store_true", help="print one JSON object per episode on "
                    "stdout (laps, lap_times, max_speed_kmh, mean_speed_kmh, off_road_steps, "
+                   "clean_laps, "
                    "steps, termination, timing); progress stays on stderr")
     g.add_argument("--title", help="capture this window title instead of the profile's")
     g.add_argument("--hz", type=float, help="control rate instead of the profile's control_hz")

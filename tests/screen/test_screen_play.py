@@ -137,6 +137,8 @@ def test_hud_stats_count_laps_after_the_first_and_ignore_misreads() -> None:
     assert out["max_speed_kmh"] == 120
     assert out["mean_speed_kmh"] == round(790 / 11, 1)
     assert out["off_road_steps"] == 1
+    # the off-road step (t=20) was in the lap that ended at t=41; the next one was clean
+    assert out["clean_laps"] == 1
 
 
 def test_hud_stats_say_nothing_without_a_hud() -> None:
@@ -145,4 +147,5 @@ def test_hud_stats_say_nothing_without_a_hud() -> None:
     stats = HudStats()
     stats.add({"hud": {}, "reward_info": {}}, 0.0)
     assert stats.fields() == {"laps": None, "lap_times": None, "max_speed_kmh": None,
-                              "mean_speed_kmh": None, "off_road_steps": None}
+                              "mean_speed_kmh": None, "off_road_steps": None,
+                              "clean_laps": None}
