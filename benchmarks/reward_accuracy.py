@@ -35,32 +35,12 @@ from host import host
 
 from pixeldrive.reward import PinholeCamera, RewardEstimator
 from pixeldrive.reward.calibrate import drive, jitter, seed_range
+from pixeldrive.reward.scoring import prf, spearman
 from pixeldrive.sim import CameraSpec
 
 TARGETS = {"speed_spearman": 0.95, "offset_mae": 0.10, "confident_share": 0.90,
            "heading_mae_deg": 3.0, "reward_pearson": 0.9, "offroad_f1": 0.95,
            "stuck_f1": 0.95}
-
-
-def spearman(a: np.ndarray, b: np.ndarray) -> float:
-    def rank(x: np.ndarray) -> np.ndarray:
-        order = np.argsort(x, kind="mergesort")
-        r = np.empty(len(x))
-        r[order] = np.arange(len(x))
-        # ties share their mean rank
-        _, inv, counts = np.unique(x, return_inverse=True, return_counts=True)
-        sums = np.bincount(inv, r)
-        return sums[inv] / counts[inv]
-    return float(np.corrcoef(rank(a), rank(b))[0, 1])
-
-
-def prf(pred: np.ndarray, true: np.ndarray) -> dict[str, float]:
-    tp = int(np.sum(pred & true))
-    fp, fn = int(np.sum(pred & ~true)), int(np.sum(~pred & true))
-    p = tp / (tp + fp) if tp + fp else 1.0
-    r = tp / (tp + fn) if tp + fn else 1.0
-    return {"precision": p, "recall": r, "f1": 2 * p * r / (p + r) if p + r else 0.0,
-            "positives": int(true.sum()), "predicted": int(pred.sum())}
 
 
 def runs(flags: np.ndarray, episodes: np.ndarray, n: int) -> np.ndarray:

@@ -90,6 +90,21 @@ class RewardConfig(_Strict):
     offroad_grace: int = Field(0, ge=0)  # estimator: steps off the road before it ends
     offroad_penalty: float = Field(20.0, ge=0.0)  # estimator: reward of that last step, negated
     options: dict[str, Any] = Field(default_factory=dict)  # RewardEstimator keyword arguments
+    # off the tarmac from the ground's colour by the car (`pixeldrive.reward.SurfaceDetector`
+    # arguments: patches, model, work_width, threshold); every reward source reports it
+    surface: dict[str, Any] | None = None
+
+    @field_validator("surface")
+    @classmethod
+    def _surface(cls, value: dict[str, Any] | None) -> dict[str, Any] | None:
+        if value is not None:
+            from .reward.surface import SurfaceDetector
+
+            try:
+                SurfaceDetector(**value)
+            except TypeError as exc:
+                raise ValueError(f"unknown or missing surface setting: {exc}") from None
+        return value
 
 
 _PLACEHOLDER = re.compile(r"{([^{}]*)}")

@@ -33,6 +33,16 @@ reward:
   value: 0.0
   stuck_steps: 50
   stuck_threshold: 1.0
+  # Off the tarmac (grass, sand, gravel, or pressed against a wall) from the colour and
+  # texture of the ground beside, behind and just ahead of the car in the near chase view
+  # (x0, y0, x1, y1 fractions of the 640x480 window); the model is fitted by
+  # scripts/fit_surface.py on the frames labelled by eye in tests/data/torcs_offroad.
+  surface:
+    patches: [[0.02, 0.55, 0.28, 0.75], [0.72, 0.55, 0.98, 0.70], [0.30, 0.34, 0.70, 0.44],
+              [0.00, 0.75, 0.30, 0.95]]
+    model: torcs/surface.npz
+    work_width: 64
+    threshold: 0.5
 
 launch:
   requires: [/usr/lib/x86_64-linux-gnu/torcs/torcs-bin, /usr/share/games/torcs]

@@ -22,6 +22,7 @@ from .geometry import SIM_CHASE, GroundCamera, PinholeCamera, PointsCamera, View
 from .lanes import LaneDetector, LaneEstimate, LaneSettings, RoadModel
 from .speed import CONTROL_DT, PixelChangeSpeed, SpeedCalibration, SpeedEstimate
 from .speedometer import SpeedometerReader
+from .surface import SurfaceDetector
 
 # fit by `python scripts/fit_speed_calibration.py --seeds 0-99 --steps 60` (chase camera,
 # 128 px): the flow is metric by construction, so its fit is close to the identity
@@ -125,6 +126,8 @@ class RewardEstimator:
             row; after `gate_age` frames without a fit, any confident fit is taken.
         speedometer: a HUD speed read-out to take the speed from whenever it reads (its
             region is masked out of the ground).
+        surface: a `SurfaceDetector` (or its arguments): off the road is then what it says
+            of each RGB frame instead of |track_pos| > 1.
     """
 
     def __init__(
@@ -152,10 +155,12 @@ class RewardEstimator:
         gate_frames: int = 3,
         gate_age: int = 10,
         speedometer: SpeedometerReader | None = None,
+        surface: SurfaceDetector | None = None,
     ) -> None:
         camera, mask, road = _camera(camera), _plain(ViewMask, mask), _plain(RoadModel, road)
         speed_calibration = _plain(SpeedCalibration, speed_calibration)
         speedometer = _plain(SpeedometerReader, speedometer)
+        surface = _plain(SurfaceDetector, surface)
         lane_settings = _plain(LaneSettings, lane_settings)
         if not hasattr(camera, "image_to_ground"):
             # a sim CameraSpec: its driver's-eye view shows no car body
@@ -182,6 +187,7 @@ class RewardEstimator:
         self.camera = camera
         self.mask = mask or ViewMask()
         self.speedometer = speedometer
+        self.surface = surface
         if speedometer is not None:
             self.mask = dataclasses.replace(self.mask,
                                             rects=self.mask.rects + (speedometer.region,))
@@ -239,7 +245,11 @@ class RewardEstimator:
             self._age += 1
         self._angle = math.remainder(self._angle, math.tau)
 
-        off_now = abs(self._track_pos) > 1.0 + self.offroad_margin
+        if self.surface is not None:
+            # the ground's colour by the car says it directly, where the game has a model
+            off_now = self.surface.off_road(frame)
+        else:
+            off_now = abs(self._track_pos) > 1.0 + self.offroad_margin
         self._off_count = self._off_count + 1 if off_now else 0
         self._quiet = self._quiet + 1 if speed < self.stuck_speed else 0
         off_road = self._off_count >= self.offroad_frames

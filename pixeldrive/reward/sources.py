@@ -18,6 +18,7 @@ import numpy as np
 
 from ..envs.preprocess import preprocess_frame
 from .estimator import RewardEstimator
+from .surface import SurfaceDetector
 
 if TYPE_CHECKING:
     from ..games import RewardConfig
@@ -59,10 +60,12 @@ class ConstantRewardSource:
     is that, in any game, without knowing anything about it.
     """
 
-    def __init__(self, value: float = 0.0, stuck_steps: int = 50, threshold: float = 0.5) -> None:
+    def __init__(self, value: float = 0.0, stuck_steps: int = 50, threshold: float = 0.5,
+                 surface: SurfaceDetector | None = None) -> None:
         if stuck_steps < 1:
             raise ValueError(f"stuck_steps must be at least 1, got {stuck_steps}")
         self.value, self.stuck_steps, self.threshold = float(value), stuck_steps, threshold
+        self.surface = surface  # reports off_road in the info; the reward stays `value`
         self.reset()
 
     def reset(self) -> None:
@@ -77,8 +80,10 @@ class ConstantRewardSource:
         self._previous = small
         self.still_steps = self.still_steps + 1 if change < self.threshold else 0
         stuck = self.still_steps >= self.stuck_steps
-        return RewardSignal(self.value, stuck, "stuck" if stuck else None,
-                            {"picture_change": change, "still_steps": self.still_steps})
+        info: dict[str, Any] = {"picture_change": change, "still_steps": self.still_steps}
+        if self.surface is not None and frame.ndim == 3:
+            info["off_road"] = self.surface.off_road(frame)
+        return RewardSignal(self.value, stuck, "stuck" if stuck else None, info)
 
 
 class EstimatorRewardSource:
@@ -87,7 +92,8 @@ class EstimatorRewardSource:
 
     def __init__(self, cfg: RewardConfig) -> None:
         self.cfg = cfg
-        self.estimator = RewardEstimator(**cfg.options)
+        extra = {} if cfg.surface is None else {"surface": SurfaceDetector(**cfg.surface)}
+        self.estimator = RewardEstimator(**cfg.options, **extra)
         self._offroad = 0
 
     def reset(self) -> None:
@@ -110,4 +116,5 @@ def make_reward_source(cfg: RewardConfig) -> RewardSource:
     """The reward source a profile's `reward` section names."""
     if cfg.source == "estimator":
         return EstimatorRewardSource(cfg)
-    return ConstantRewardSource(cfg.value, cfg.stuck_steps, cfg.stuck_threshold)
+    surface = SurfaceDetector(**cfg.surface) if cfg.surface is not None else None
+    return ConstantRewardSource(cfg.value, cfg.stuck_steps, cfg.stuck_threshold, surface)
