@@ -115,8 +115,11 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=150.0,
                     help="real-time seconds each agent episode drives (default 150)")
     ap.add_argument("--baseline-tracks", default=None,
-                    help="tracks for the full-throttle baseline (default: the first 3 of "
-                    "--tracks; 'none' for none)")
+                    help="tracks for the full-throttle baseline (default: the first 3 the "
+                    "agent drives; 'none' for none)")
+    ap.add_argument("--drive-tracks", default=None,
+                    help="tracks the agent drives (default: all of --tracks); the robot races "
+                    "on all of --tracks")
     ap.add_argument("--robot", default="inferno", help="TORCS robot module (default inferno)")
     ap.add_argument("--robot-idx", type=int, default=9,
                     help="its slot driving car7-trb1 (inferno 9, berniw 9, damned 8, bt 8)")
@@ -131,13 +134,17 @@ def main() -> None:
         raise SystemExit("give --checkpoint PATH, --policy random|full-throttle, or "
                          "--robot-only")
     if args.baseline_tracks is None:
-        baseline = [] if policy == "full-throttle" else tracks[:3]
+        baseline = None  # set below, from the tracks the agent drives
     elif args.baseline_tracks == "none":
         baseline = []
     else:
         baseline = check_tracks([t for t in args.baseline_tracks.split(",") if t])
     if args.robot_only:
         baseline = []
+    drive_on = tracks if args.drive_tracks is None else check_tracks(
+        [t for t in args.drive_tracks.split(",") if t])
+    if baseline is None:
+        baseline = [] if policy == "full-throttle" or args.robot_only else drive_on[:3]
     if args.checkpoint:
         from pixeldrive.checkpoint import CheckpointError
         from pixeldrive.policy import resolve
@@ -161,7 +168,7 @@ def main() -> None:
               f"{r['best_lap']:.2f} s, total {r['total_time']:.1f} s, top "
               f"{r['top_speed_kmh']:.0f} km/h, mean {r['mean_speed_kmh']} km/h, damage "
               f"{r['damage']:.0f}")
-        if not args.robot_only:
+        if not args.robot_only and track in drive_on:
             row["agent"] = drive(track, policy, args.checkpoint, args.seconds, args.lock)
             print(f"{track}: agent ({policy}) {_summary(row['agent'])}")
         if track in baseline:
