@@ -149,3 +149,12 @@ def test_hud_stats_say_nothing_without_a_hud() -> None:
     assert stats.fields() == {"laps": None, "lap_times": None, "max_speed_kmh": None,
                               "mean_speed_kmh": None, "off_road_steps": None,
                               "clean_laps": None}
+
+
+def test_full_throttle_policy_holds_the_accelerator_with_the_wheel_straight() -> None:
+    from pixeldrive.play_screen import POLICIES, _make_policy
+
+    assert "full-throttle" in POLICIES
+    act = _make_policy("full-throttle", env=None, agent=None)
+    for _ in range(3):
+        np.testing.assert_array_equal(act(np.zeros((4, 128, 128), np.uint8)), [0.0, 1.0, 0.0])
