@@ -140,6 +140,8 @@ def test_hud_stats_count_laps_after_the_first_and_ignore_misreads() -> None:
     assert out["max_speed_kmh"] == 120
     assert out["mean_speed_kmh"] == round(790 / 11, 1)
     assert out["off_road_steps"] == 1
+    # the off-road step (t=20) was in the lap that ended at t=41; the next one was clean
+    assert out["clean_laps"] == 1
 
 
 def test_hud_stats_say_nothing_without_a_hud() -> None:
@@ -148,4 +150,14 @@ def test_hud_stats_say_nothing_without_a_hud() -> None:
     stats = HudStats()
     stats.add({"hud": {}, "reward_info": {}}, 0.0)
     assert stats.fields() == {"laps": None, "lap_times": None, "max_speed_kmh": None,
-                              "mean_speed_kmh": None, "off_road_steps": None}
+                              "mean_speed_kmh": None, "off_road_steps": None,
+                              "clean_laps": None}
+
+
+def test_full_throttle_policy_holds_the_accelerator_with_the_wheel_straight() -> None:
+    from pixeldrive.play_screen import POLICIES, _make_policy
+
+    assert "full-throttle" in POLICIES
+    act = _make_policy("full-throttle", env=None, agent=None)
+    for _ in range(3):
+        np.testing.assert_array_equal(act(np.zeros((4, 128, 128), np.uint8)), [0.0, 1.0, 0.0])
