@@ -105,7 +105,7 @@ class Actuator(ABC):
             limited = self._limit(target, now)
             self._apply(limited)
             self._last = limited
-            self._last_time = now
+            self._mark(now)
             return limited
 
     def neutral(self) -> None:
@@ -115,7 +115,13 @@ class Actuator(ABC):
                 return
             self._apply(Controls.NEUTRAL)
             self._last = Controls.NEUTRAL
-            self._last_time = self._clock()
+            self._mark(self._clock())
+
+    def _mark(self, now: float) -> None:
+        # Never moved backwards: after a clock that stepped back, the time to the next send
+        # is measured from the latest instant seen, so stepping back then forward again
+        # grants no move that did not really have the time.
+        self._last_time = max(self._last_time, now)
 
     def close(self) -> None:
         """Go neutral, then free the device. Safe to call more than once.

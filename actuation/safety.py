@@ -2,9 +2,10 @@
 
 A driving agent that dies with a key held down or a trigger pulled keeps
 driving the game (X servers keep XTest keys pressed after the client is gone),
-so every open actuator is registered here. On SIGINT or SIGTERM the registry
-puts all of them in neutral before the previous handler runs; at interpreter
-exit it neutralises and closes them.
+so every open actuator is registered here. On SIGINT, SIGTERM, SIGHUP (the
+terminal closed) or SIGQUIT (Ctrl-\\) the registry puts all of them in neutral
+before the previous handler runs; at interpreter exit it neutralises and closes
+them.
 """
 
 from __future__ import annotations
@@ -18,7 +19,10 @@ from typing import Any, Protocol
 
 log = logging.getLogger(__name__)
 
-HANDLED_SIGNALS: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM)
+# SIGHUP and SIGQUIT exist only on POSIX; elsewhere the tuple holds what the platform has.
+HANDLED_SIGNALS: tuple[signal.Signals, ...] = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT")
+    if hasattr(signal, name))
 
 
 class _Releasable(Protocol):

@@ -172,7 +172,8 @@ def test_registry_tracks_open_actuators_and_installs_signal_handlers() -> None:
     try:
         assert a in safety.live_actuators() and b in safety.live_actuators()
         installed = safety.signal_handlers_installed()
-        assert installed == {int(signal.SIGINT): True, int(signal.SIGTERM): True}
+        assert installed == {int(s): True for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP,
+                                                    signal.SIGQUIT)}
     finally:
         a.close()
     assert a not in safety.live_actuators() and b in safety.live_actuators()
@@ -219,3 +220,24 @@ def test_make_actuator_unknown_name_lists_valid_names() -> None:
     assert "joystick" in message
     for name in ("xtest", "uinput", "vjoy", "vgamepad", "recording", "null"):
         assert name in message
+
+
+def test_clock_stepping_back_then_forward_grants_no_extra_steer(clock) -> None:
+    # a clock set back 50 s and then running on: 10 ms really passed after the step back,
+    # so the steer may move rate x 10 ms, not rate x 50 s
+    clock.advance(100.0)
+    with RecordingActuator(clock=clock) as act:
+        act.send((0.0, 0.0, 0.0))
+        clock.advance(-50.0)
+        assert act.send((1.0, 0.0, 0.0)).steer == 0.0
+        clock.advance(50.01)
+        assert act.send((1.0, 0.0, 0.0)).steer == pytest.approx(0.08)
+
+
+def test_default_clock_is_monotonic() -> None:
+    import inspect
+    import time
+
+    from pixeldrive.actuation.base import Actuator
+
+    assert inspect.signature(Actuator.__init__).parameters["clock"].default is time.monotonic

@@ -87,6 +87,20 @@ def test_sigterm_goes_neutral_then_dies_by_sigterm(out, child_env) -> None:
     assert out.read_text() == NEUTRAL
 
 
+@pytest.mark.parametrize("sig", [signal.SIGHUP, signal.SIGQUIT])
+def test_hangup_and_quit_go_neutral_then_die_by_the_signal(out, child_env, sig) -> None:
+    # closing the terminal (SIGHUP) or Ctrl-\ (SIGQUIT) must not leave a key held
+    proc = start(out, "loop", child_env)
+    try:
+        wait_ready(proc, out)
+        proc.send_signal(sig)
+        assert proc.wait(timeout=10) == -sig
+    finally:
+        proc.kill()
+        proc.wait()
+    assert out.read_text() == NEUTRAL
+
+
 def test_sigint_goes_neutral_before_keyboard_interrupt(out, child_env) -> None:
     proc = start(out, "loop", child_env)
     try:
