@@ -8,15 +8,21 @@ and is replaced atomically too.
     checkpoints/step-000120000/
         weights.safetensors   every network (targets included), shared tensors stored once
         optim.safetensors     optimizer state tensors and the torch RNG state (none in an export)
-        meta.json             config, counters, exploration state, numpy RNG states, aliases
+        meta.json             config, counters, exploration state, numpy RNG states, aliases,
+                              and `files`: the SHA-256 of every other file, checked on load
+
+A checkpoint without `files` (written before they were recorded) still loads, with a warning
+that its weights cannot be checked; `rehash_checkpoint` adds them without touching the weights.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import shutil
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +35,7 @@ from .fileio import atomic_write_text, fsync_dir
 
 FORMAT_VERSION = 1
 REPLACED_PREFIX = ".replaced-"  # a checkpoint being replaced by one of the same name
+TMP_PREFIX = ".tmp-"  # a checkpoint being written; `remove_stale_temporaries` clears dead ones
 
 
 class CheckpointError(RuntimeError):
@@ -84,7 +91,7 @@ def save_checkpoint(directory: Path, name: str, modules: dict[str, nn.Module],
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     final = directory / name
-    tmp = directory / f".tmp-{name}-{os.getpid()}"
+    tmp = directory / f"{TMP_PREFIX}{name}-{os.getpid()}"
     if tmp.exists():
         shutil.rmtree(tmp)
     tmp.mkdir()
@@ -95,7 +102,7 @@ def save_checkpoint(directory: Path, name: str, modules: dict[str, nn.Module],
         opt_tensors["rng.torch"] = torch.get_rng_state()
         save_file(opt_tensors, str(tmp / "optim.safetensors"))
     full_meta = {"format_version": FORMAT_VERSION, "saved_at": time.time(), **meta,
-                 "aliases": aliases, "optimizers": opt_meta}
+                 "aliases": aliases, "optimizers": opt_meta, "files": file_hashes(tmp)}
     with open(tmp / "meta.json", "w") as f:
         json.dump(full_meta, f, indent=1)
     mode = _default_file_mode()
@@ -118,6 +125,63 @@ def save_checkpoint(directory: Path, name: str, modules: dict[str, nn.Module],
     if aside.exists():
         shutil.rmtree(aside)
     return final
+
+
+def sha256_file(path: Path) -> str:
+    """The SHA-256 of a file, hex."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def file_hashes(ckpt: Path) -> dict[str, str]:
+    """The SHA-256 of every file of a checkpoint folder but its meta.json, by name."""
+    return {p.name: sha256_file(p) for p in sorted(Path(ckpt).iterdir())
+            if p.is_file() and p.name != "meta.json"}
+
+
+def rehash_checkpoint(ckpt: Path) -> dict[str, str]:
+    """Record the hashes of a checkpoint written without them (its weights stay as they are);
+    returns them."""
+    ckpt = Path(ckpt)
+    meta = read_meta(ckpt)
+    meta["files"] = file_hashes(ckpt)
+    atomic_write_text(ckpt / "meta.json", json.dumps(meta, indent=1))
+    return meta["files"]
+
+
+def remove_stale_temporaries(directory: Path) -> list[str]:
+    """Remove the temporary folders of saves that died (`.tmp-NAME-PID` whose process is
+    gone, `.pruned-NAME` a prune left half-removed); returns the names removed. A save in
+    progress in a living process keeps its folder."""
+    directory = Path(directory)
+    removed = []
+    if not directory.is_dir():
+        return removed
+    for p in directory.iterdir():
+        if not p.is_dir():
+            continue
+        if p.name.startswith(TMP_PREFIX):
+            pid = p.name.rpartition("-")[2]
+            if pid.isdigit() and int(pid) != os.getpid() and _process_alive(int(pid)):
+                continue
+        elif not p.name.startswith(".pruned-"):
+            continue
+        shutil.rmtree(p, ignore_errors=True)
+        removed.append(p.name)
+    return sorted(removed)
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: alive
+        return True
+    return True
 
 
 def mark_best(directory: Path, name: str) -> None:
@@ -183,17 +247,47 @@ def resolve_checkpoint(path: str | os.PathLike) -> Path:
 
 
 def read_meta(ckpt: Path) -> dict[str, Any]:
+    path = Path(ckpt) / "meta.json"
     try:
-        meta = json.loads((ckpt / "meta.json").read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise CheckpointError(f"{ckpt / 'meta.json'} is unreadable: {exc}") from None
+        meta = json.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise CheckpointError(f"{path} is not UTF-8 text ({exc.reason} at byte {exc.start}); "
+                              "the checkpoint is damaged: save or export it again") from None
+    except (OSError, json.JSONDecodeError, RecursionError) as exc:
+        raise CheckpointError(f"{path} is unreadable: {exc}") from None
+    if not isinstance(meta, dict):
+        raise CheckpointError(f"{path} holds a JSON {type(meta).__name__}, not the object of "
+                              "a checkpoint's metadata")
     if meta.get("format_version") != FORMAT_VERSION:
         raise CheckpointError(f"{ckpt} has format version {meta.get('format_version')}, "
                               f"this pixeldrive reads version {FORMAT_VERSION}")
     return meta
 
 
-def _load_tensors(path: Path) -> dict[str, torch.Tensor]:
+def verify_file(path: Path, meta: dict[str, Any]) -> None:
+    """Check a checkpoint file against the SHA-256 its meta.json records; one recorded
+    without hashes is loaded with a warning."""
+    hashes = meta.get("files")
+    if hashes is None:
+        warnings.warn(f"{path.parent} records no file hashes (saved by an older pixeldrive): "
+                      "its weights cannot be checked for damage; re-save it or run "
+                      "`pixeldrive export` on it to add them", stacklevel=3)
+        return
+    if not isinstance(hashes, dict) or not isinstance(hashes.get(path.name), str):
+        raise CheckpointError(f"{path.parent / 'meta.json'}: field `files` records no SHA-256 "
+                              f"of {path.name}; the checkpoint is damaged: save it again")
+    try:
+        actual = sha256_file(path)
+    except OSError as exc:
+        raise CheckpointError(f"{path} is unreadable: {exc}") from None
+    if actual != hashes[path.name]:
+        raise CheckpointError(f"{path} does not match the SHA-256 its meta.json records: the "
+                              "file is damaged or was changed; save, copy or download the "
+                              "checkpoint again")
+
+
+def _load_tensors(path: Path, meta: dict[str, Any]) -> dict[str, torch.Tensor]:
+    verify_file(path, meta)
     try:
         return load_file(str(path))
     except (SafetensorError, OSError, ValueError) as exc:
@@ -203,7 +297,7 @@ def _load_tensors(path: Path) -> dict[str, torch.Tensor]:
 def load_modules(ckpt: Path, modules: dict[str, nn.Module], meta: dict[str, Any],
                  only: tuple[str, ...] | None = None) -> None:
     """Load weights into `modules` (all of them, or those named in `only`)."""
-    tensors = _load_tensors(ckpt / "weights.safetensors")
+    tensors = _load_tensors(ckpt / "weights.safetensors", meta)
     for alias, source in meta.get("aliases", {}).items():
         if source in tensors:
             tensors[alias] = tensors[source]
@@ -226,7 +320,7 @@ def load_modules(ckpt: Path, modules: dict[str, nn.Module], meta: dict[str, Any]
 
 def load_optimizers(ckpt: Path, optimizers: dict[str, torch.optim.Optimizer],
                     meta: dict[str, Any]) -> None:
-    tensors = _load_tensors(ckpt / "optim.safetensors")
+    tensors = _load_tensors(ckpt / "optim.safetensors", meta)
     for name, opt in optimizers.items():
         m = meta["optimizers"][name]
         state: dict[int, dict[str, Any]] = {}

@@ -19,7 +19,12 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from .agents.registry import ALGORITHMS, PRESETS, algorithm
 from .agents.rules import fail
-from .validation import ConfigError, set_dotted, validate_model  # callers import them here too
+from .validation import (  # callers import them here too
+    ConfigError,
+    read_yaml,
+    set_dotted,
+    validate_model,
+)
 
 DISCRETE_ALGORITHMS = tuple(name for name, spec in ALGORITHMS.items() if spec.discrete)
 CONTINUOUS_ALGORITHMS = tuple(name for name, spec in ALGORITHMS.items() if not spec.discrete)
@@ -297,16 +302,10 @@ def load_config(name_or_path: str | Path, overrides: dict[str, Any] | None = Non
     else:
         path = preset_path(str(name_or_path))
         if not path.exists():
-            raise ConfigError(str(name_or_path), "(name)",
-                              f"not a file and not a preset; presets: {', '.join(PRESETS)}")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ConfigError(str(path), "(syntax)", f"not valid YAML: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(str(path), "(file)", f"not UTF-8 text: {exc}") from None
-    except OSError as exc:
-        raise ConfigError(str(path), "(file)", f"cannot read it: {exc}") from None
+            raise ConfigError(f"--config {name_or_path}", "(name)",
+                              f"not a file and not a preset; presets: {', '.join(PRESETS)} "
+                              "(or the path of a .yaml file)")
+    data = read_yaml(path)
     if data is None:
         data = {}
     return apply_overrides(data, str(path), overrides)
@@ -332,3 +331,28 @@ def apply_overrides(data: Any, source: str, overrides: dict[str, Any] | None) ->
 def dump_config(cfg: TrainConfig) -> str:
     """The resolved config as YAML (every field, defaults included)."""
     return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
+
+
+def check_device(value: str, what: str = "--device") -> str:
+    """`value` if this torch can run on it; otherwise a ValueError naming `what` and the fix."""
+    import torch
+
+    try:
+        device = torch.device(value)
+    except (RuntimeError, ValueError, TypeError):
+        raise ValueError(f"{what} {value!r}: not a device; use cpu, cuda or cuda:N (mps on a "
+                         "Mac)") from None
+    if device.type == "cuda":
+        if not torch.cuda.is_available():
+            why = ("this torch is a CPU-only build" if torch.version.cuda is None
+                   else "no CUDA GPU is visible")
+            raise ValueError(f"{what} {value}: {why}; use --device cpu")
+        if device.index is not None and device.index >= torch.cuda.device_count():
+            raise ValueError(f"{what} {value}: only {torch.cuda.device_count()} CUDA GPU(s) "
+                             f"here (cuda:0 to cuda:{torch.cuda.device_count() - 1})")
+    elif device.type == "mps":
+        if not torch.backends.mps.is_available():
+            raise ValueError(f"{what} {value}: MPS is not available here; use --device cpu")
+    elif device.type != "cpu":
+        raise ValueError(f"{what} {value!r}: pixeldrive runs on cpu, cuda or mps")
+    return value

@@ -13,13 +13,12 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from pixeldrive.actuation import PROFILE_ACTUATORS
 from pixeldrive.capture import MatchMode
 
-from .validation import ConfigError, validate_model
+from .validation import ConfigError, read_yaml, validate_model
 
 GAMES_PACKAGE_DIR = "games"
 
@@ -296,8 +295,4 @@ def load_profile(name_or_path: str | Path) -> GameProfile:
                               f"games: {', '.join(list_games())}")
     elif not path.exists():
         raise ConfigError(str(path), "(file)", "no such file")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(str(path), "(syntax)", f"not valid YAML: {exc}") from None
-    return validate_profile(data, str(path))
+    return validate_profile(read_yaml(path), str(path))

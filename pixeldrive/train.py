@@ -20,6 +20,7 @@ before updates start again, with the restored policy and exploration acting.
 from __future__ import annotations
 
 import json
+import shutil
 import time
 from collections import deque
 from collections.abc import Callable
@@ -29,20 +30,21 @@ from typing import Any
 
 import numpy as np
 import torch
-import yaml
 
 from .agents import Agent, make_agent
 from .agents.replay import ReplayMemory
 from .checkpoint import (
+    CheckpointError,
     load_modules,
     load_optimizers,
     mark_best,
     prune_checkpoints,
     read_meta,
+    remove_stale_temporaries,
     resolve_checkpoint,
     save_checkpoint,
 )
-from .config import TrainConfig, dump_config, validate_config
+from .config import TrainConfig, check_device, dump_config, read_yaml, validate_config
 from .envs.factory import make_env
 from .envs.wrappers import mirror_action
 from .evaluate import eval_rank, evaluate
@@ -68,8 +70,13 @@ class Counters:
 def load_run_config(run_dir: Path) -> TrainConfig:
     path = run_dir / "config.yaml"
     if not path.exists():
+        meta = run_dir / "meta.json"
+        if meta.is_file() and "policy_only" in meta.read_text(encoding="utf-8", errors="replace"):
+            raise CheckpointError(f"{run_dir} is an exported policy (the policy network alone, "
+                                  "no critic or optimizer state): it cannot be resumed; use it "
+                                  "with eval or play, or resume the run it was exported from")
         raise FileNotFoundError(f"{run_dir} is not a run folder (no config.yaml)")
-    return validate_config(yaml.safe_load(path.read_text()), str(path))
+    return validate_config(read_yaml(path), str(path))
 
 
 def build_agent(cfg: TrainConfig, env, device: str) -> Agent:
@@ -88,7 +95,7 @@ class Trainer:
         torch.manual_seed(cfg.seed)
         if cfg.num_threads:
             torch.set_num_threads(cfg.num_threads)
-        self.device = cfg.device
+        self.device = check_device(cfg.device, "device")
         self.env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps)
         self.agent = build_agent(cfg, self.env, self.device)
         rm = cfg.replay_memory
@@ -108,6 +115,10 @@ class Trainer:
         self.start_training_at = cfg.start_training_at
         self.losses: deque[float] = deque(maxlen=100)
         self.ckpt_dir = self.run_dir / "checkpoints"
+        self._resumed = resume
+        self._made_dir = not self.run_dir.exists()
+        # a save killed half-way leaves its temporary folder (tens of MB): gone at the next start
+        remove_stale_temporaries(self.ckpt_dir)
         if resume:
             self._restore()
             # a budget or device given at resume is the run's config from now on
@@ -121,7 +132,11 @@ class Trainer:
             self.run_dir.mkdir(parents=True, exist_ok=True)
             atomic_write_text(self.run_dir / "config.yaml", dump_config(cfg))
             if cfg.demonstrations is not None:
-                self._learn_from_demonstrations()
+                try:
+                    self._learn_from_demonstrations()
+                except BaseException:
+                    self._discard_failed_start()
+                    raise
         self.eval_seeds = parse_seed_list(cfg.env.eval_track_seeds)
 
     def _demo_batches(self, demos=None):
@@ -205,6 +220,9 @@ class Trainer:
     def _restore(self) -> None:
         ckpt = resolve_checkpoint(self.run_dir)
         meta = read_meta(ckpt)
+        if meta.get("policy_only"):
+            raise CheckpointError(f"{ckpt} is an exported policy: it cannot be resumed (it has "
+                                  "no critic or optimizer state); resume the run it came from")
         load_modules(ckpt, self.agent.modules(), meta)
         load_optimizers(ckpt, self.agent.optimizers(), meta)
         self.agent.load_exploration_state(meta["exploration"])
@@ -289,7 +307,29 @@ class Trainer:
             return "target_score"
         return None
 
+    def _discard_failed_start(self) -> None:
+        """A fresh run that failed before its first checkpoint leaves nothing that blocks
+        starting it again: its folder goes (if it made it), else the files it wrote."""
+        if self._resumed or (self.ckpt_dir / "latest").is_file():
+            return
+        if self._made_dir:
+            shutil.rmtree(self.run_dir, ignore_errors=True)
+            return
+        for name in ("config.yaml", "episodes.jsonl", "evals.jsonl", "demonstrations.json",
+                     "report.json", "report.png"):
+            (self.run_dir / name).unlink(missing_ok=True)
+        shutil.rmtree(self.ckpt_dir, ignore_errors=True)
+
     def train(self) -> dict[str, Any]:
+        """Run until a stop; a fresh run that fails before its first checkpoint is removed
+        (see `_discard_failed_start`), so the same command can simply be run again."""
+        try:
+            return self._train()
+        except BaseException:
+            self._discard_failed_start()
+            raise
+
+    def _train(self) -> dict[str, Any]:
         cfg, c, agent, replay = self.cfg, self.counters, self.agent, self.replay
         rm = cfg.replay_memory
         next_eval = (c.steps // cfg.eval_interval + 1) * cfg.eval_interval \

@@ -33,8 +33,62 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
 
 
 def track_arg(value: str) -> int | str:
-    """A track seed (int) or a named track."""
-    return int(value) if value.lstrip("-").isdigit() else value
+    """A track seed (a whole number, 0 or more) or a named track, mirrored with `m`."""
+    from ..sim.seeds import parse_seed_list
+
+    try:
+        parts = parse_seed_list(value)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    if len(parts) != 1:
+        raise argparse.ArgumentTypeError(f"expected one track (a seed such as 7, a name or "
+                                         f"m7), got {len(parts)} in {value!r}")
+    return parts[0]
+
+
+def seed_list_arg(value: str) -> str:
+    """A track seed list as a config writes it (`1000-1019`, `0,5,oval`, `m0-9`), checked."""
+    from ..sim.seeds import parse_seed_list
+
+    try:
+        parse_seed_list(value)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return value
+
+
+def device_arg(value: str) -> str:
+    """A torch device this build of torch can use (argparse type)."""
+    from ..config import check_device
+
+    try:
+        return check_device(value, "device")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def set_arg(item: str) -> tuple[str, object]:
+    """`--set FIELD=VALUE`: a dotted field name and its value read as YAML."""
+    import re
+
+    import yaml
+
+    key, sep, raw = item.partition("=")
+    key = key.strip()
+    item = item if len(item) <= 80 else item[:77] + "..."  # echoed in errors
+    if not sep:
+        raise ValueError(f"--set expects FIELD=VALUE, got {item!r}")
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*", key):
+        raise ValueError(f"--set {item}: {key!r} is not a field name; give a dotted field such "
+                         "as replay_memory.memory_size (the fields: configs/*.yaml)")
+    try:
+        return key, yaml.safe_load(raw)
+    except (yaml.YAMLError, RecursionError) as exc:
+        from ..validation import yaml_problem
+
+        detail = yaml_problem(exc) if isinstance(exc, yaml.YAMLError) else "nested too deeply"
+        raise ValueError(f"--set {item}: the value is not valid YAML ({detail}); quote a "
+                         "string, e.g. --set 'env.source=\"sim\"'") from None
 
 
 def threads_arg(value: str) -> int:

@@ -6,7 +6,7 @@ import argparse
 import json
 from typing import Any
 
-from .common import HelpFormatter, console, set_threads, threads_arg, track_arg
+from .common import HelpFormatter, console, device_arg, set_threads, threads_arg, track_arg
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -30,7 +30,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                          "image (m1005: right-hand corners)")
     pl.add_argument("--video", metavar="PATH", help="write the drive, in the sim's color "
                     "view, to this MP4 (--source sim)")
-    pl.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda")
+    pl.add_argument("--device", type=device_arg, default="cpu",
+                    help="torch device, e.g. cpu or cuda")
+    pl.add_argument("--trust-source", action="store_true", help="trust a checkpoint whose env.source names a Python module (gym:MODULE:ID), "
+                   "which building its env imports (see docs/security.md)")
 
     g = pl.add_argument_group(
         "screen (--source screen)",
@@ -72,11 +75,12 @@ def run_play(args: argparse.Namespace) -> int:
                          "(0, until Ctrl-C, is for --source screen)")
     from ..envs.factory import make_env
     from ..episodes import run_episodes
-    from ..saved import load_agent
+    from ..saved import check_source_trusted, load_agent
     from ..video import VideoWriter
 
     set_threads(args.torch_threads)
     cfg, agent, ckpt = load_agent(args.checkpoint, args.device)
+    check_source_trusted(cfg, ckpt, args.trust_source)
     env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True,
                    track_seeds=[args.track_seed],
                    render_mode="rgb_array" if args.video else None)

@@ -8,7 +8,15 @@ import time
 from pathlib import Path
 
 from ..agents.registry import DEFAULT_PRESET, PRESETS
-from .common import HelpFormatter, console, set_threads, threads_arg
+from .common import (
+    HelpFormatter,
+    console,
+    device_arg,
+    seed_list_arg,
+    set_arg,
+    set_threads,
+    threads_arg,
+)
 
 
 def _overrides(args: argparse.Namespace) -> dict:
@@ -22,12 +30,8 @@ def _overrides(args: argparse.Namespace) -> dict:
     if args.source is not None:
         out["env.source"] = args.source
     for item in args.set or []:
-        key, sep, raw = item.partition("=")
-        if not sep:
-            raise ValueError(f"--set expects FIELD=VALUE, got {item!r}")
-        import yaml
-
-        out[key.strip()] = yaml.safe_load(raw)
+        key, value = set_arg(item)
+        out[key] = value
     return out
 
 
@@ -48,7 +52,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "total_steps, 300,000 in the from-scratch presets)")
     p.add_argument("--seed", type=int, help="seed of the run: weights, exploration, track "
                    "order (default: the config's seed, 0)")
-    p.add_argument("--device", help="torch device, e.g. cpu or cuda (default: the config's "
+    p.add_argument("--device", type=device_arg, help="torch device, e.g. cpu or cuda (default: the config's "
                    "device, cpu)")
     p.add_argument("--run-dir", help="run folder (default: runs/<time>-<algorithm>)")
     p.add_argument("--resume", metavar="RUN", help="continue the run in this folder from its "
@@ -66,11 +70,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "of its best evaluation during training), or `pretrained`")
     e.add_argument("--episodes", type=int, default=None,
                    help="episodes (default: one per track seed)")
-    e.add_argument("--track-seeds", default=None,
+    e.add_argument("--track-seeds", type=seed_list_arg, default=None,
                    help="e.g. 1000-1019 (default: the config's eval_track_seeds)")
-    e.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda")
+    e.add_argument("--device", type=device_arg, default="cpu", help="torch device, e.g. cpu or cuda")
     e.add_argument("--threads", type=threads_arg, default=None,
                    help="torch CPU threads (default: torch's; 1 beside other runs)")
+    e.add_argument("--trust-source", action="store_true", help="trust a checkpoint whose env.source names a Python module (gym:MODULE:ID), "
+                   "which building its env imports (see docs/security.md)")
     e.add_argument("--json", action="store_true", help="print one JSON object")
     e.add_argument("--out", metavar="FILE", help="also write the JSON object (per-episode rows "
                    "included) to FILE, atomically")
@@ -236,7 +242,7 @@ def run_train(args: argparse.Namespace) -> int:
 def run_eval(args: argparse.Namespace) -> int:
     from ..envs.factory import make_env
     from ..evaluate import evaluate
-    from ..saved import load_agent
+    from ..saved import check_source_trusted, load_agent
     from ..sim.seeds import parse_seed_list
 
     if args.episodes is not None and args.episodes < 1:
@@ -244,6 +250,7 @@ def run_eval(args: argparse.Namespace) -> int:
                          "for one episode per track seed)")
     set_threads(args.threads)
     cfg, agent, ckpt = load_agent(args.checkpoint, args.device)
+    check_source_trusted(cfg, ckpt, args.trust_source)
     seeds = parse_seed_list(args.track_seeds or cfg.env.eval_track_seeds)
     episodes = args.episodes or len(seeds)
     env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True, track_seeds=seeds)

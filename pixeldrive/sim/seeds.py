@@ -32,14 +32,24 @@ def parse_seed_list(value: int | str | list[int]) -> list[int | str]:
             out.extend(f"{MIRROR_PREFIX}{t}" for t in parse_seed_list(rest))
         elif "-" in part[1:]:
             lo, hi = part.split("-", 1) if not part.startswith("-") else part.rsplit("-", 1)
-            a, b = int(lo), int(hi)
+            a, b = _seed(lo, part), _seed(hi, part)
             if b < a:
                 raise ValueError(f"range {part!r} runs backwards")
             if b - a >= max_seeds:
                 raise ValueError(f"range {part!r} holds more than {max_seeds:,} tracks")
             out.extend(range(a, b + 1))
         else:
-            out.append(int(part))
+            out.append(_seed(part, part))
     if not out:
         raise ValueError(f"no track seeds in {value!r}")
     return out
+
+
+def _seed(text: str, part: str) -> int:
+    """One seed of a list, or an error that says what a list may hold."""
+    text = text.strip()
+    if not text.isdigit():
+        raise ValueError(f"{part!r} is not a track seed: give seeds (0 or more), ranges such "
+                         f"as 0-49, names ({', '.join(NAMED_TRACKS)}) or {MIRROR_PREFIX} before "
+                         "any of them, separated by commas")
+    return int(text)
