@@ -349,7 +349,7 @@ def run_verify(args: argparse.Namespace) -> int:
         console.print(f"OK: {report.episodes} episodes, {report.steps:,} steps, "
                       f"{report.frames:,} frames read and checked")
         return 0
-    console.print(f"[red]{len(report.problems)} problem(s)[/red]; {report.episodes} of "
+    console.print(f"[red]{len(report.problems)} problem(s)[/red]; {report.clean} of "
                   f"{len(ds)} episodes read cleanly")
     return 1
 

@@ -125,12 +125,16 @@ def read_manifest(root: Path) -> dict[str, Any]:
     if not path.is_file():
         raise FileNotFoundError(f"{root} is not a pixeldrive dataset: it has no {MANIFEST}")
     try:
-        manifest = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise DatasetError(f"{path}: unreadable manifest ({exc})") from exc
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise DatasetError(f"{path}: unreadable manifest ({exc})") from None
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         raise DatasetError(f"{path}: not a {FORMAT} manifest")
-    if int(manifest.get("format_version", 0)) > FORMAT_VERSION:
+    manifest.setdefault("format_version", 0)
+    manifest_int({"m": manifest}, path, "m", "format_version", low=0)
+    for key, high in (("height", 1 << 16), ("width", 1 << 16), ("stack", 64)):
+        manifest_int(manifest, path, "frames", key, high=high)
+    if manifest["format_version"] > FORMAT_VERSION:
         raise DatasetError(f"{path}: format version {manifest['format_version']} is newer than "
                            f"this pixeldrive reads ({FORMAT_VERSION}); upgrade pixeldrive")
     return manifest
@@ -224,3 +228,73 @@ def stack_indices(n_frames: int, stack: int) -> np.ndarray:
     """
     k = np.arange(n_frames)[:, None] + np.arange(-stack + 1, 1)[None, :]
     return np.maximum(k, 0)
+
+
+# -- episode attributes ---------------------------------------------------------------------------
+ATTRS_DIGEST = "attrs_sha256"  # the episode file attribute that checksums all the others
+
+
+def attrs_digest(file_attrs: Mapping[str, Any], infos_attrs: Mapping[str, Any]) -> str:
+    """The SHA-256 of an episode file's attributes (the file's and its `infos` group's, all
+    but this digest itself), over a canonical JSON text of them: HDF5 checksums the columns
+    only, so without it an edited `total_reward` or `meta` would pass as written."""
+    import hashlib
+
+    def canonical(attrs: Mapping[str, Any]) -> dict[str, Any]:
+        return {str(k): jsonable(v.decode() if isinstance(v, bytes) else v)
+                for k, v in attrs.items() if k != ATTRS_DIGEST}
+
+    text = json.dumps({"file": canonical(file_attrs), "infos": canonical(infos_attrs)},
+                      sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def attribute_problems(file_attrs: Mapping[str, Any], infos_attrs: Mapping[str, Any],
+                       index: int, rewards: np.ndarray, steps: int) -> list[str]:
+    """What an episode's attributes get wrong: the checksum over them, and every one that can
+    be worked out again from the columns (`steps`, `total_reward`, `episode`) or parsed
+    (`meta`, the info change log)."""
+    problems = []
+    recorded = file_attrs.get(ATTRS_DIGEST)
+    if recorded is None:
+        pass  # written before attributes were checksummed: the checks below still run
+    elif str(recorded.decode() if isinstance(recorded, bytes) else recorded) != attrs_digest(
+            file_attrs, infos_attrs):
+        problems.append(f"its attributes do not match their SHA-256 ({ATTRS_DIGEST}): "
+                        "one was edited or damaged")
+    if int(file_attrs.get("episode", -1)) != index:
+        problems.append(f"attribute `episode` is {file_attrs.get('episode')!r}, but the file "
+                        f"is episode {index}")
+    if int(file_attrs.get("steps", -1)) != steps:
+        problems.append(f"attribute `steps` is {file_attrs.get('steps')!r}, but the episode "
+                        f"has {steps} steps")
+    total = float(np.sum(rewards)) if steps else 0.0
+    try:
+        recorded_total = float(file_attrs.get("total_reward", math.nan))
+    except (TypeError, ValueError):
+        recorded_total = math.nan
+    both_nan = math.isnan(recorded_total) and math.isnan(total)  # imported without rewards
+    if not both_nan and not math.isclose(recorded_total, total, rel_tol=1e-9, abs_tol=1e-6):
+        problems.append(f"attribute `total_reward` is {recorded_total!r}, but its rewards sum "
+                        f"to {total!r}")
+    for where, attrs, name in (("attribute", file_attrs, "meta"),
+                               ("infos attribute", infos_attrs, "changes"),
+                               ("infos attribute", infos_attrs, "keys")):
+        if name in attrs:
+            try:
+                json.loads(attrs[name])
+            except (TypeError, ValueError, RecursionError):
+                problems.append(f"{where} `{name}` is not valid JSON")
+    return problems
+
+
+def manifest_int(manifest: Mapping[str, Any], path: Path, section: str, key: str,
+                 low: int = 1, high: int = 1 << 16) -> int:
+    """A whole-number manifest field, or a DatasetError naming the file and the field."""
+    part = manifest.get(section)
+    value = part.get(key) if isinstance(part, Mapping) else None
+    if not (isinstance(value, int) and not isinstance(value, bool) and low <= value <= high):
+        field = key if section == "m" else f"{section}.{key}"
+        raise DatasetError(f"{path}: field `{field}` is {value!r}, expected a whole "
+                           f"number from {low} to {high}; the manifest was edited or damaged")
+    return value

@@ -24,6 +24,7 @@ from .format import (
     FORMAT_VERSION,
     MANIFEST,
     CorruptEpisodeError,
+    attribute_problems,
     decode_changes,
     episode_files,
     partial_files,
@@ -117,7 +118,8 @@ class EpisodeInfo:
 
 @dataclass
 class VerifyReport:
-    episodes: int = 0
+    episodes: int = 0  # read to the end
+    clean: int = 0  # read to the end without a problem
     steps: int = 0
     frames: int = 0
     problems: list[str] = field(default_factory=list)
@@ -172,8 +174,9 @@ def _load(f: h5py.File, index: int, path: Path, raw: bool, frames: bool) -> Epis
     return ep
 
 
-def _load_checked(f: h5py.File, index: int, path: Path) -> Episode:
-    """Loads an episode and reads its raw colour frames a chunk at a time, for the checksums.
+def _load_checked(f: h5py.File, index: int, path: Path) -> tuple[Episode, list[str]]:
+    """Loads an episode and reads its raw colour frames a chunk at a time, for the checksums;
+    returns it with what its attributes get wrong.
 
     Raw frames are read and dropped: a long colour episode does not fit in memory whole.
     """
@@ -183,7 +186,9 @@ def _load_checked(f: h5py.File, index: int, path: Path) -> Episode:
         rows = raw.chunks[0] if raw.chunks else 1
         for start in range(0, raw.shape[0], rows):
             raw[start: start + rows]
-    return ep
+    where = f"episode {index} ({path})"
+    return ep, [f"{where}: {p}" for p in attribute_problems(
+        f.attrs, f["infos"].attrs, index, ep.rewards, ep.steps)]
 
 
 def _check_shapes(ep: Episode, n: int, f: h5py.File, check_frames: bool) -> None:
@@ -215,9 +220,9 @@ class Dataset:
     def __init__(self, path: str | os.PathLike) -> None:
         self.root = Path(path)
         self.manifest = read_manifest(self.root)
-        frames = self.manifest["frames"]
-        self.frame_shape = (int(frames["height"]), int(frames["width"]))
-        self.stack = int(frames["stack"])
+        frames = self.manifest["frames"]  # read_manifest checked these
+        self.frame_shape = (frames["height"], frames["width"])
+        self.stack = frames["stack"]
         self.refresh()
 
     def refresh(self) -> None:
@@ -315,8 +320,11 @@ class Dataset:
         total = len(self._files)
         for k, (index, path) in enumerate(self._files):
             try:
-                ep = _read(index, path, lambda f, i=index, p=path: _load_checked(f, i, p))
-                report.problems.extend(_semantic_problems(ep, self.frame_shape))
+                ep, problems = _read(index, path,
+                                     lambda f, i=index, p=path: _load_checked(f, i, p))
+                problems += _semantic_problems(ep, self.frame_shape)
+                report.problems.extend(problems)
+                report.clean += not problems
                 report.episodes += 1
                 report.steps += ep.steps
                 report.frames += len(ep.frames)
@@ -337,7 +345,8 @@ def _semantic_problems(ep: Episode, frame_shape: tuple[int, int]) -> list[str]:
     where = f"episode {ep.index} ({ep.path})"
     problems = []
     if ep.frames.shape[1:] != frame_shape:
-        problems.append(f"{where}: frames of {ep.frames.shape[1:]}, manifest says {frame_shape}")
+        problems.append(f"{where}: frames of {ep.frames.shape[1:]}, but {MANIFEST} says "
+                        f"{frame_shape} (frames.height, frames.width)")
     if not np.all(np.isfinite(ep.actions)):
         problems.append(f"{where}: actions contain NaN or inf")
     elif ep.steps and (np.any(ep.actions < [-1, 0, 0]) or np.any(ep.actions > 1)):

@@ -23,6 +23,7 @@ from pixeldrive.actuation import ACTION_HIGH, ACTION_LOW
 
 from ..fileio import atomic_write_text
 from .format import (
+    ATTRS_DIGEST,
     COMPRESSION,
     COMPRESSION_LEVEL,
     EPISODE_FORMAT,
@@ -30,6 +31,7 @@ from .format import (
     FORMAT_VERSION,
     LOCK,
     MANIFEST,
+    attrs_digest,
     build_manifest,
     chunk_rows,
     encode_infos,
@@ -301,6 +303,7 @@ class DatasetWriter:
                 "seed": -1 if self._seed is None else int(self._seed),
                 "created": utc_now(), "meta": json.dumps(jsonable(self._meta)),
             })
+            f.attrs[ATTRS_DIGEST] = attrs_digest(f.attrs, group.attrs)
             f.close()
             self._file = None
             _fsync_file(self._tmp)
