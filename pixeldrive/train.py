@@ -20,7 +20,6 @@ before updates start again, with the restored policy and exploration acting.
 from __future__ import annotations
 
 import json
-import shutil
 import time
 from collections import deque
 from collections.abc import Callable
@@ -44,11 +43,12 @@ from .checkpoint import (
     resolve_checkpoint,
     save_checkpoint,
 )
-from .config import TrainConfig, check_device, dump_config, read_yaml, validate_config
+from .config import TrainConfig, check_device, dump_config
 from .envs.factory import make_env
 from .envs.wrappers import mirror_action
 from .evaluate import eval_rank, evaluate
 from .fileio import atomic_write_text, truncate_jsonl
+from .run_folder import discard_failed_run, load_run_config  # noqa: F401  (callers import it here)
 from .sim.seeds import parse_seed_list
 from .stopping import StopFlag
 
@@ -65,18 +65,6 @@ class Counters:
     returns: list[float] = field(default_factory=list)  # the last 100 episode returns
     demo_steps: int = 0  # demonstrated transitions learned from (not env steps)
     stop_reason: str | None = None
-
-
-def load_run_config(run_dir: Path) -> TrainConfig:
-    path = run_dir / "config.yaml"
-    if not path.exists():
-        meta = run_dir / "meta.json"
-        if meta.is_file() and "policy_only" in meta.read_text(encoding="utf-8", errors="replace"):
-            raise CheckpointError(f"{run_dir} is an exported policy (the policy network alone, "
-                                  "no critic or optimizer state): it cannot be resumed; use it "
-                                  "with eval or play, or resume the run it was exported from")
-        raise FileNotFoundError(f"{run_dir} is not a run folder (no config.yaml)")
-    return validate_config(read_yaml(path), str(path))
 
 
 def build_agent(cfg: TrainConfig, env, device: str) -> Agent:
@@ -308,17 +296,8 @@ class Trainer:
         return None
 
     def _discard_failed_start(self) -> None:
-        """A fresh run that failed before its first checkpoint leaves nothing that blocks
-        starting it again: its folder goes (if it made it), else the files it wrote."""
-        if self._resumed or (self.ckpt_dir / "latest").is_file():
-            return
-        if self._made_dir:
-            shutil.rmtree(self.run_dir, ignore_errors=True)
-            return
-        for name in ("config.yaml", "episodes.jsonl", "evals.jsonl", "demonstrations.json",
-                     "report.json", "report.png"):
-            (self.run_dir / name).unlink(missing_ok=True)
-        shutil.rmtree(self.ckpt_dir, ignore_errors=True)
+        if not self._resumed:
+            discard_failed_run(self.run_dir, self._made_dir)
 
     def train(self) -> dict[str, Any]:
         """Run until a stop; a fresh run that fails before its first checkpoint is removed
