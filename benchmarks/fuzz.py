@@ -37,13 +37,15 @@ def main() -> int:
     torch.set_num_threads(1)
     warnings.simplefilter("ignore")  # old-checkpoint warnings: expected for stripped hashes
     per_target = max(1, args.cases // len(TARGETS))
-    budget = args.seconds / len(TARGETS)
+
     counts: dict[str, Counter] = {}
     examples: dict[str, str] = {}
     started = time.perf_counter()
-    for name, case in TARGETS.items():
+    for k, (name, case) in enumerate(TARGETS.items()):
         counts[name] = Counter()
         t0 = time.perf_counter()
+        # an even share of the time left: what a quick target leaves goes to the slow ones
+        budget = (args.seconds - (t0 - started)) / (len(TARGETS) - k)
         with tempfile.TemporaryDirectory() as tmp:
             for i in range(per_target):
                 if time.perf_counter() - t0 > budget:

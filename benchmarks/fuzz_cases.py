@@ -246,7 +246,8 @@ def cli_case(rng: random.Random, tmp: Path) -> str:
     return outcome
 
 
+# quickest first: `benchmarks/fuzz.py` hands the time they leave to the slower ones
 TARGETS: dict[str, Callable[[random.Random, Path], str]] = {
-    "config": config_case, "profile": profile_case, "set": set_case, "meta.json": meta_case,
-    "manifest": manifest_case, "cli": cli_case,
+    "cli": cli_case, "manifest": manifest_case, "config": config_case, "meta.json": meta_case,
+    "profile": profile_case, "set": set_case,
 }

@@ -37,6 +37,9 @@ def load_agent(name_or_path: str, device: str = "cpu") -> tuple[TrainConfig, Age
     agent = make_agent(cfg, tuple(meta["obs_shape"]), meta.get("n_actions"), device,
                        np.random.default_rng(0))
     only = meta.get("policy_only")
+    if only is not None and only not in agent.modules():
+        raise CheckpointError(f"{ckpt / 'meta.json'}: field `policy_only` is {only!r}, not one "
+                              f"of {cfg.algorithm}'s networks ({', '.join(agent.modules())})")
     load_modules(ckpt, agent.modules(), meta, only=(only,) if only else None)
     agent.train_mode(False)
     return cfg, agent, ckpt
@@ -59,6 +62,11 @@ def checkpoint_config(ckpt: Path, meta: dict) -> TrainConfig:
                     for n in shape)):
         raise CheckpointError(f"{where}: field `obs_shape` is {shape!r}, not a list of 1 to 3 "
                               "sizes; the checkpoint is damaged: save or export it again")
+    aliases = meta.get("aliases", {})
+    if not (isinstance(aliases, dict)
+            and all(isinstance(k, str) and isinstance(v, str) for k, v in aliases.items())):
+        raise CheckpointError(f"{where}: field `aliases` is not a mapping of tensor names; the "
+                              "checkpoint is damaged: save or export it again")
     n = meta.get("n_actions")
     expected = cfg.env.discrete.n_actions if cfg.discrete else None
     if cfg.discrete and not (isinstance(n, int) and not isinstance(n, bool) and n > 0):

@@ -212,6 +212,14 @@ class Trainer:
             raise CheckpointError(f"{ckpt} is an exported policy: it cannot be resumed (it has "
                                   "no critic or optimizer state); resume the run it came from")
         load_modules(ckpt, self.agent.modules(), meta)
+        try:
+            self._restore_state(ckpt, meta)
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+            raise CheckpointError(f"{ckpt / 'meta.json'}: the training state is incomplete or "
+                                  f"damaged ({type(exc).__name__}: {exc}); resume from an "
+                                  "earlier checkpoint") from None
+
+    def _restore_state(self, ckpt: Path, meta: dict[str, Any]) -> None:
         load_optimizers(ckpt, self.agent.optimizers(), meta)
         self.agent.load_exploration_state(meta["exploration"])
         self.agent.updates = int(meta["agent_updates"])
