@@ -80,8 +80,10 @@ def test_profiles_and_the_play_command_name_the_registered_actuators() -> None:
 def test_files_that_are_not_profiles(tmp_path: Path) -> None:
     broken = tmp_path / "broken.yaml"
     broken.write_text("name: [unclosed\n")
-    with pytest.raises(ConfigError, match=r"broken\.yaml: field `\(syntax\)`"):
+    # the whole file, not a field of it: no "field `(syntax)`" in the message
+    with pytest.raises(ConfigError, match=r"broken\.yaml: not valid YAML: .* at line 2") as info:
         load_profile(broken)
+    assert info.value.field == "(syntax)"
     listing = tmp_path / "list.yaml"
     listing.write_text("- a\n- b\n")
     with pytest.raises(ConfigError, match="expected a mapping"):
