@@ -46,7 +46,10 @@ def test_sim_expert_writes_a_video_and_reports_the_lap(tmp_path, capsys):
 def test_sim_errors_are_one_clear_line(tmp_path, capsys):
     assert main(["sim", "--episodes", "0"]) == 2
     assert "--episodes must be at least 1" in capsys.readouterr().err
-    assert main(["sim", "--track-seed", "moon"]) == 2
-    assert "unknown track name 'moon'" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as info:  # refused while parsing, naming the option
+        main(["sim", "--track-seed", "moon"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "--track-seed" in err and "'moon' is not a track seed" in err and "oval" in err
     assert main(["sim", "--video", str(tmp_path / "missing" / "x.mp4")]) == 2
     assert "does not exist" in capsys.readouterr().err
