@@ -44,7 +44,7 @@ TARGETS = {"offroad_f1": 0.9, "speed_spearman": 0.95}
 
 
 def offroad(held_out: list[str], data: Path) -> dict:
-    surface = load_profile("torcs").reward.surface
+    surface = load_profile("torcs-chase").reward.surface
     assert surface is not None
     detector = SurfaceDetector(**surface)
     frames, rows = load_labelled(data)
@@ -68,7 +68,7 @@ def offroad(held_out: list[str], data: Path) -> dict:
 def speed(recordings: list[str]) -> dict:
     from pixeldrive.reward import RewardEstimator
 
-    options = dict(load_profile("torcs").reward.options)
+    options = dict(load_profile("torcs-chase").reward.options)
     options["speed_calibration"] = None
     out: dict = {"options": {k: v for k, v in options.items() if k != "speed_calibration"},
                  "recordings": {}}

@@ -13,14 +13,13 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from pixeldrive.actuation import PROFILE_ACTUATORS
 from pixeldrive.capture import MatchMode
 
 from .road_follower import RoadFollowerConfig
-from .validation import ConfigError, validate_model
+from .validation import ConfigError, read_yaml, validate_model
 
 GAMES_PACKAGE_DIR = "games"
 
@@ -305,8 +304,7 @@ def list_games() -> list[str]:
     return sorted(p.stem for p in games_dir().glob("*.yaml"))
 
 
-def load_profile(name_or_path: str | Path) -> GameProfile:
-    """A shipped profile by name (`pixeldrive`, `torcs`) or a YAML file by path."""
+def _profile_path(name_or_path: str | Path) -> Path:
     path = Path(name_or_path)
     if path.suffix not in (".yaml", ".yml") and not path.is_file():
         path = games_dir() / f"{name_or_path}.yaml"
@@ -315,8 +313,33 @@ def load_profile(name_or_path: str | Path) -> GameProfile:
                               f"games: {', '.join(list_games())}")
     elif not path.exists():
         raise ConfigError(str(path), "(file)", "no such file")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(str(path), "(syntax)", f"not valid YAML: {exc}") from None
-    return validate_profile(data, str(path))
+    return path
+
+
+def _merged(base: Any, over: Any) -> Any:
+    """`over` on top of `base`: mappings merge key by key, anything else replaces."""
+    if isinstance(base, dict) and isinstance(over, dict):
+        return {**base, **{k: _merged(base.get(k), v) for k, v in over.items()}}
+    return over
+
+
+def _profile_data(path: Path, seen: tuple[Path, ...] = ()) -> Any:
+    """A profile file's mapping with its `extends: NAME` chain resolved (a variant of a game,
+    e.g. another camera, states only what differs)."""
+    data = read_yaml(path)
+    if not isinstance(data, dict) or "extends" not in data:
+        return data
+    base_name = data.pop("extends")
+    if not isinstance(base_name, str):
+        raise ConfigError(str(path), "extends", "must name a shipped profile or a YAML file")
+    base_path = _profile_path(base_name if not base_name.endswith((".yaml", ".yml"))
+                              else path.parent / base_name)
+    if base_path.resolve() in seen:
+        raise ConfigError(str(path), "extends", f"{base_name!r} extends itself in the end")
+    return _merged(_profile_data(base_path, (*seen, path.resolve())), data)
+
+
+def load_profile(name_or_path: str | Path) -> GameProfile:
+    """A shipped profile by name (`pixeldrive`, `torcs`) or a YAML file by path."""
+    path = _profile_path(name_or_path)
+    return validate_profile(_profile_data(path, (path.resolve(),)), str(path))

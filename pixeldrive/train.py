@@ -28,24 +28,27 @@ from typing import Any
 
 import numpy as np
 import torch
-import yaml
 
 from .agents import Agent, make_agent
 from .agents.replay import ReplayMemory
 from .checkpoint import (
+    CheckpointError,
     load_modules,
     load_optimizers,
     mark_best,
     prune_checkpoints,
     read_meta,
+    remove_stale_temporaries,
     resolve_checkpoint,
     save_checkpoint,
 )
-from .config import TrainConfig, dump_config, validate_config
+from .config import TrainConfig, check_device, dump_config
+from .demos import cloning_memory, learn_from_demonstrations
 from .envs.factory import make_env
 from .envs.wrappers import mirror_action
 from .evaluate import eval_rank, evaluate
 from .fileio import atomic_write_text, truncate_jsonl
+from .run_folder import discard_failed_run, load_run_config  # noqa: F401  (callers import it here)
 from .scalars import ScalarLogger
 from .sim.seeds import parse_seed_list
 from .stopping import StopFlag
@@ -67,13 +70,6 @@ class Counters:
     stop_reason: str | None = None
 
 
-def load_run_config(run_dir: Path) -> TrainConfig:
-    path = run_dir / "config.yaml"
-    if not path.exists():
-        raise FileNotFoundError(f"{run_dir} is not a run folder (no config.yaml)")
-    return validate_config(yaml.safe_load(path.read_text()), str(path))
-
-
 def build_agent(cfg: TrainConfig, env, device: str) -> Agent:
     n_actions = int(env.action_space.n) if cfg.discrete else None
     return make_agent(cfg, env.observation_space.shape, n_actions, device,
@@ -90,7 +86,7 @@ class Trainer:
         torch.manual_seed(cfg.seed)
         if cfg.num_threads:
             torch.set_num_threads(cfg.num_threads)
-        self.device = cfg.device
+        self.device = check_device(cfg.device, "device")
         self.env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps)
         self.agent = build_agent(cfg, self.env, self.device)
         rm = cfg.replay_memory
@@ -111,12 +107,16 @@ class Trainer:
         self.losses: deque[float] = deque(maxlen=100)
         self.ckpt_dir = self.run_dir / "checkpoints"
         self.scalars = ScalarLogger(self.run_dir, tensorboard=False)  # the real one in train()
+        self._resumed = resume
+        self._made_dir = not self.run_dir.exists()
+        # a save killed half-way leaves its temporary folder (tens of MB): gone at the next start
+        remove_stale_temporaries(self.ckpt_dir)
         if resume:
             self._restore()
             # a budget or device given at resume is the run's config from now on
             atomic_write_text(self.run_dir / "config.yaml", dump_config(cfg))
             if cfg.demonstrations is not None and cfg.demonstrations.bc_weight:
-                self._demo_batches()  # the cloning source is not in the checkpoint
+                cloning_memory(self.agent, self.cfg, self.env.observation_space.shape)  # the cloning source is not in the checkpoint
         else:
             if (self.run_dir / "config.yaml").exists():
                 raise FileExistsError(f"{self.run_dir} already holds a run; use --resume to "
@@ -124,61 +124,12 @@ class Trainer:
             self.run_dir.mkdir(parents=True, exist_ok=True)
             atomic_write_text(self.run_dir / "config.yaml", dump_config(cfg))
             if cfg.demonstrations is not None:
-                self._learn_from_demonstrations()
+                try:
+                    learn_from_demonstrations(self)
+                except BaseException:
+                    self._discard_failed_start()
+                    raise
         self.eval_seeds = parse_seed_list(cfg.env.eval_track_seeds)
-
-    def _demo_batches(self, demos=None):
-        """The demonstrations as a replay memory; with bc_weight, the agent's cloning source."""
-        from .demos import demo_memory, load_demonstrations
-
-        cfg, d = self.cfg, self.cfg.demonstrations
-        shape = self.env.observation_space.shape
-        if demos is None:
-            demos = load_demonstrations(d.dataset, shape, None, d.max_episodes)
-        memory = demo_memory(demos, shape, cfg.discrete, cfg.replay_memory.n_step,
-                             cfg.discount_factor, cfg.seed, cfg.replay_memory.random_shift)
-        if d.bc_weight:
-            size = d.batch_size or cfg.replay_memory.sample_size
-            self.agent.bc_batches = lambda: memory.sample(size)
-            self.agent.bc_weight = d.bc_weight
-        return memory
-
-    def _learn_from_demonstrations(self) -> None:
-        from .demos import (
-            action_agreement,
-            fill_memory,
-            load_demonstrations,
-            pretrain,
-        )
-
-        cfg, d = self.cfg, self.cfg.demonstrations
-        shape = self.env.observation_space.shape
-        table = getattr(self.env, "table", None) if cfg.discrete else None
-        if cfg.discrete and table is None:
-            raise ValueError("demonstrations: a discrete agent learns from recorded controls "
-                             "only through a (steer, accel, brake) discretization")
-        demos = load_demonstrations(d.dataset, shape, table, d.max_episodes)
-        report: dict[str, Any] = {"dataset": d.dataset, "transitions": len(demos),
-                                  "agreement_before": action_agreement(self.agent, demos, table)}
-        memory = self._demo_batches(demos) if d.pretrain_updates or d.bc_weight else None
-        if d.pretrain_updates:
-            started = time.perf_counter()
-
-            def step(done: int, loss: float) -> None:
-                if self.progress and (done % 50 == 0 or done == d.pretrain_updates):
-                    self.progress({"kind": "pretrain", "updates": done,
-                                   "total": d.pretrain_updates, "loss": loss,
-                                   "seconds": time.perf_counter() - started})
-            report.update(pretrain(self.agent, memory, d.pretrain_updates,
-                                   d.batch_size or cfg.replay_memory.sample_size, d.margin,
-                                   on_update=step, td=d.pretrain_td))
-            report["pretrain_seconds"] = time.perf_counter() - started
-            self.counters.wall_time += report["pretrain_seconds"]
-            report["agreement_after"] = action_agreement(self.agent, demos, table)
-        if d.seed_replay:
-            fill_memory(self.replay, demos)
-        self.counters.demo_steps = len(demos)
-        atomic_write_text(self.run_dir / "demonstrations.json", json.dumps(report, indent=1))
 
     # -- checkpoints ------------------------------------------------------------------------
     def save(self) -> Path:
@@ -208,7 +159,18 @@ class Trainer:
     def _restore(self) -> None:
         ckpt = resolve_checkpoint(self.run_dir)
         meta = read_meta(ckpt)
+        if meta.get("policy_only"):
+            raise CheckpointError(f"{ckpt} is an exported policy: it cannot be resumed (it has "
+                                  "no critic or optimizer state); resume the run it came from")
         load_modules(ckpt, self.agent.modules(), meta)
+        try:
+            self._restore_state(ckpt, meta)
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+            raise CheckpointError(f"{ckpt / 'meta.json'}: the training state is incomplete or "
+                                  f"damaged ({type(exc).__name__}: {exc}); resume from an "
+                                  "earlier checkpoint") from None
+
+    def _restore_state(self, ckpt: Path, meta: dict[str, Any]) -> None:
         load_optimizers(ckpt, self.agent.optimizers(), meta)
         self.agent.load_exploration_state(meta["exploration"])
         self.agent.updates = int(meta["agent_updates"])
@@ -293,7 +255,20 @@ class Trainer:
             return "target_score"
         return None
 
+    def _discard_failed_start(self) -> None:
+        if not self._resumed:
+            discard_failed_run(self.run_dir, self._made_dir)
+
     def train(self) -> dict[str, Any]:
+        """Run until a stop; a fresh run that fails before its first checkpoint is removed
+        (see `_discard_failed_start`), so the same command can simply be run again."""
+        try:
+            return self._train()
+        except BaseException:
+            self._discard_failed_start()
+            raise
+
+    def _train(self) -> dict[str, Any]:
         cfg, c, agent, replay = self.cfg, self.counters, self.agent, self.replay
         rm = cfg.replay_memory
         next_eval = (c.steps // cfg.eval_interval + 1) * cfg.eval_interval \

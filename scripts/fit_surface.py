@@ -27,7 +27,7 @@ DATA_DIR = Path(__file__).resolve().parents[1] / "tests" / "data" / "torcs_offro
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--game", default="torcs", help="a shipped profile with reward.surface")
+    ap.add_argument("--game", default="torcs-chase", help="a shipped profile with reward.surface")
     ap.add_argument("--tune", default="g-track-1,e-track-2,e-track-3",
                     help="the tracks whose labelled frames the model is fitted on")
     ap.add_argument("--data", default=str(DATA_DIR))

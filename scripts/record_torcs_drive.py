@@ -64,7 +64,7 @@ def record(track: str, driver: str, robot_idx: int, steps: int, restart_every: i
            size: tuple[int, int], seed: int) -> dict[str, np.ndarray]:
     from pixeldrive.envs.screen import ScreenEnv
 
-    profile = load_profile("torcs")
+    profile = load_profile("torcs-chase")  # the view the pixel reward is fitted for
     human = driver == "human"
     if not human:
         profile = robot_in_car(profile, driver, robot_idx)

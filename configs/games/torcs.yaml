@@ -26,35 +26,14 @@ reset:
   settle: 1.0
   countdown: 3.0
 
-# TORCS's picture is never perfectly still (the dashboard and smoke animate), so the stuck
+# The near chase view (camera 0) with the pixel reward and the off-tarmac detector fitted for it:
+# torcs-chase.yaml. TORCS's picture is never perfectly still (the dashboard and smoke animate), so the stuck
 # detector allows a little more change than for the built-in window.
 reward:
   source: constant
   value: 0.0
   stuck_steps: 50
   stuck_threshold: 1.0
-  # The estimator's view of the near chase camera (`source: estimator` uses it): the camera
-  # guessed from the horizon and the car's place in the 640x480 view, the HUD and the car
-  # masked. Its pixel-change speed does NOT rank TORCS's speeds (Spearman 0.07 against the
-  # HUD, docs/torcs.md): at 10 Hz the ground moves metres per frame over a smooth, tiled
-  # asphalt texture, so the flow locks onto wrong steps. The HUD reader (below) has it.
-  options:
-    camera: {height: 2.2, offset: -5.3, pitch_deg: 15.5, hfov_deg: 83.0}
-    mask:
-      rects: [[0.0, 0.0, 0.17, 0.14], [0.76, 0.0, 1.0, 0.3], [0.3, 0.75, 0.75, 1.0],
-              [0.8, 0.7, 1.0, 1.0], [0.25, 0.33, 0.8, 0.88]]
-      car_box: null
-    dt: 0.1
-  # Off the tarmac (grass, sand, gravel, or pressed against a wall) from the colour and
-  # texture of the ground beside, behind and just ahead of the car in the near chase view
-  # (x0, y0, x1, y1 fractions of the 640x480 window); the model is fitted by
-  # scripts/fit_surface.py on the frames labelled by eye in tests/data/torcs_offroad.
-  surface:
-    patches: [[0.02, 0.55, 0.28, 0.75], [0.72, 0.55, 0.98, 0.70], [0.30, 0.34, 0.70, 0.44],
-              [0.00, 0.75, 0.30, 0.95]]
-    model: torcs/surface.npz
-    work_width: 64
-    threshold: 0.5
 
 launch:
   requires: [/usr/lib/x86_64-linux-gnu/torcs/torcs-bin, /usr/share/games/torcs]
@@ -79,6 +58,8 @@ launch:
     laps: 20
     width: 640
     height: 480
+    camera: 4          # bumper (0: near chase, as torcs-chase.yaml uses)
+    fov_factor: 0.3
   display_size: 800x600
   timeout: 30
   edits:
@@ -91,9 +72,9 @@ launch:
     # camera: the bumper view (F2's fifth, no car body): the road ahead fills the picture; the
     # near chase view (camera 0) hides it behind the car. fov factor 0.3 instead of 2 draws
     # less distant scenery: ~45 fps instead of ~14 with llvmpipe at 640x480 (TORCS's counter)
-    - {file: .torcs/config/graph.xml, section: Display Mode/Player, attribute: camera, value: "4", kind: num}
+    - {file: .torcs/config/graph.xml, section: Display Mode/Player, attribute: camera, value: "{camera}", kind: num}
     - {file: .torcs/config/graph.xml, section: Display Mode/Player, attribute: camera head list, value: "0", kind: num}
-    - {file: .torcs/config/graph.xml, section: Graphic, attribute: fov factor, value: "0.3", kind: num}
+    - {file: .torcs/config/graph.xml, section: Graphic, attribute: fov factor, value: "{fov_factor}", kind: num}
     # the race: one human driver in car7-trb1 on {track}, {laps} laps
     - {file: .torcs/config/raceman/quickrace.xml, section: Tracks/1, attribute: name, value: "{track}"}
     - {file: .torcs/config/raceman/quickrace.xml, section: Tracks/1, attribute: category, value: "{category}"}

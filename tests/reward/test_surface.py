@@ -25,13 +25,13 @@ HELD_OUT = "g-track-3"
 @pytest.fixture(scope="module")
 def labelled() -> tuple[np.ndarray, list[dict], np.ndarray]:
     frames, rows = load_labelled(DATA)
-    surface = load_profile("torcs").reward.surface
+    surface = load_profile("torcs-chase").reward.surface
     feats = features_of(frames, surface["patches"], surface["work_width"])
     return frames, rows, feats
 
 
 def _detector() -> SurfaceDetector:
-    return SurfaceDetector(**load_profile("torcs").reward.surface)
+    return SurfaceDetector(**load_profile("torcs-chase").reward.surface)
 
 
 def test_the_labelled_set_is_large_enough_and_split_by_track(labelled) -> None:
@@ -76,7 +76,7 @@ def test_a_gray_frame_is_refused_with_the_form_it_needs() -> None:
 
 
 def test_bad_surface_settings_fail_when_the_profile_loads() -> None:
-    data = load_profile("torcs").model_dump()
+    data = load_profile("torcs-chase").model_dump()
     data["reward"]["surface"]["patches"] = [[0.5, 0.5, 0.2, 0.9]]
     with pytest.raises(ValueError, match="patch"):
         GameProfile.model_validate(data)
@@ -86,7 +86,7 @@ def test_bad_surface_settings_fail_when_the_profile_loads() -> None:
 
 
 def test_a_model_for_other_patches_is_refused() -> None:
-    surface = dict(load_profile("torcs").reward.surface)
+    surface = dict(load_profile("torcs-chase").reward.surface)
     surface["patches"] = surface["patches"][:2]
     with pytest.raises(ValueError, match="refit"):
         SurfaceDetector(**surface)
@@ -94,7 +94,7 @@ def test_a_model_for_other_patches_is_refused() -> None:
 
 def test_the_profiles_reward_source_reports_off_road(labelled) -> None:
     frames, rows, _ = labelled
-    source = make_reward_source(load_profile("torcs").reward)
+    source = make_reward_source(load_profile("torcs-chase").reward)
     assert isinstance(source, ConstantRewardSource)
     source.reset()
     on = next(i for i, r in enumerate(rows) if r["track"] == HELD_OUT and not r["off_road"])

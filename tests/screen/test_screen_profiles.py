@@ -80,8 +80,10 @@ def test_profiles_and_the_play_command_name_the_registered_actuators() -> None:
 def test_files_that_are_not_profiles(tmp_path: Path) -> None:
     broken = tmp_path / "broken.yaml"
     broken.write_text("name: [unclosed\n")
-    with pytest.raises(ConfigError, match=r"broken\.yaml: field `\(syntax\)`"):
+    # the whole file, not a field of it: no "field `(syntax)`" in the message
+    with pytest.raises(ConfigError, match=r"broken\.yaml: not valid YAML: .* at line 2") as info:
         load_profile(broken)
+    assert info.value.field == "(syntax)"
     listing = tmp_path / "list.yaml"
     listing.write_text("- a\n- b\n")
     with pytest.raises(ConfigError, match="expected a mapping"):
@@ -163,3 +165,23 @@ def test_estimator_reward_source(monkeypatch: pytest.MonkeyPatch) -> None:
     assert first == RewardSignal(1.0, False, None, first.info) and first.info["speed"] == 10
     assert not second.terminated, "one step off the road is within the grace"
     assert third == RewardSignal(-5.0, True, "off_track", third.info)
+
+
+def test_a_profile_extends_another_and_states_only_what_differs(tmp_path) -> None:
+    from pixeldrive.games import load_profile
+    from pixeldrive.validation import ConfigError
+
+    variant = tmp_path / "mine.yaml"
+    variant.write_text("extends: torcs\nname: mine\ncontrol_hz: 20\nlaunch:\n  vars: {camera: 0}\n")
+    base, mine = load_profile("torcs"), load_profile(variant)
+    assert (mine.name, mine.control_hz) == ("mine", 20)
+    # mappings merge key by key: the other launch variables and fields stay the base's
+    assert mine.launch.vars == {**base.launch.vars, "camera": 0}
+    assert mine.launch.edits == base.launch.edits and mine.keys == base.keys
+    chase = load_profile("torcs-chase")
+    assert chase.launch.vars["camera"] == 0 and chase.reward.surface is not None
+    assert base.reward.surface is None  # the bumper view has no detector fitted for it
+    loop = tmp_path / "loop.yaml"
+    loop.write_text("extends: loop.yaml\nname: loop\n")
+    with pytest.raises(ConfigError, match="extends itself"):
+        load_profile(loop)

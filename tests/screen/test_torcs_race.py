@@ -52,7 +52,8 @@ def test_robot_in_car_replaces_the_human_and_gives_it_the_profiles_camera() -> N
     assert last[("Drivers/1", "module")] == "inferno"
     assert last[("Drivers/1", "idx")] == "9"
     assert last[("Drivers", "focused module")] == "inferno"
-    assert last[("Display Mode/inferno 9", "camera")] == "0"
+    assert last[("Display Mode/inferno 9", "camera")] == last[("Display Mode/Player", "camera")]
+    assert last[("Display Mode/inferno 9", "camera")] == "{camera}"  # the profile's variable
     assert load_profile("torcs").launch.edits != edits  # the shipped profile is untouched
 
 
