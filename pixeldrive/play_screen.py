@@ -20,7 +20,8 @@ import numpy as np
 
 from .games import GameProfile, load_profile
 
-Policy = Literal["checkpoint", "random", "full-throttle", "keyboard-passthrough"]
+Policy = Literal["checkpoint", "random", "full-throttle", "road-follower",
+                 "keyboard-passthrough"]
 POLICIES: tuple[str, ...] = get_args(Policy)
 _STATUS_EVERY = 2.0  # seconds between status lines
 
@@ -139,10 +140,31 @@ def _make_policy(kind: str, env: Any, agent: Any, seed: int = 0
             state["left"] -= 1
             return state["action"]
         return random_policy
+    if kind == "road-follower":
+        return _road_follower(env.unwrapped)
     if kind == "full-throttle":
         # the baseline any driver must beat: accelerator down, wheel straight, no brake
         return lambda obs: np.array([0.0, 1.0, 0.0], np.float32)
     return lambda obs: np.zeros(3, np.float32)
+
+
+def _road_follower(screen: Any) -> Callable[[np.ndarray], Any]:
+    """The profile's scripted pixel driver: it reads the captured picture and the HUD speed,
+    never the stacked observation (a teacher for cloning, and a baseline)."""
+    from .road_follower import RoadFollower
+
+    cfg = screen.profile.road_follower
+    if cfg is None:
+        raise ValueError(f"game {screen.profile.name!r} has no `road_follower` section, so "
+                         f"--policy road-follower cannot drive it")
+    driver = RoadFollower(cfg)
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        if screen.steps == 0:
+            driver.reset()  # a new episode
+        speed = screen.last_hud.get("speed")
+        return driver.act(screen.last_frame, None if speed is None else float(speed))[0]
+    return act
 
 
 def play_screen(options: ScreenPlayOptions, log: Callable[[str], Any] = print,

@@ -40,11 +40,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "drive a game on the screen; its profile (configs/games/NAME.yaml) says which window "
         "to capture, which keys or gamepad to use and how to restart a race")
     g.add_argument("--game", default="pixeldrive",
-                   help="a shipped profile (pixeldrive, torcs) or a profile YAML file")
+                   help="a shipped profile (pixeldrive, torcs, torcs-chase) or a profile YAML "
+                   "file")
     g.add_argument("--policy", choices=POLICIES, default=None,
                    help="checkpoint (default when --checkpoint is given), random (default "
                    "otherwise: checks capture, keys and resets end to end), full-throttle "
-                   "(accelerator down, wheel straight: the baseline) or keyboard-passthrough (you drive; the loop sends nothing and measures)")
+                   "(accelerator down, wheel straight: the baseline), road-follower (the "
+                   "profile's scripted pixel driver: reads the picture and the HUD speed) or "
+                   "keyboard-passthrough (you drive; the loop sends nothing and measures)")
     g.add_argument("--headless", action="store_true",
                    help="run on a private virtual display (Xvfb) and start the game there "
                    "when its profile can (the built-in window can)")

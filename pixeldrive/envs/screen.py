@@ -101,6 +101,7 @@ class ScreenEnv(gym.Env):
         self._return = self._capture_ms = 0.0
         self._window_lost = False
         self._hud: HudReader | None = None
+        self.last_hud: dict[str, int | None] = {}  # the HUD readings of the last frame
         if p.hud:
             from pixeldrive.reward.hud import HudReader
 
@@ -304,5 +305,20 @@ class ScreenEnv(gym.Env):
             "frame_index": frame.index, "duplicate": frame.duplicate,
             "region": str(frame.region), "return": self._return,
             # what the game's HUD says (speed km/h, lap), where the profile says how to read it
-            "hud": self._hud.read(frame.image) if self._hud is not None else {},
+            "hud": self._read_hud(frame),
         }
+
+    def _read_hud(self, frame: Any) -> dict[str, int | None]:
+        self.last_hud = self._hud.read(frame.image) if self._hud is not None else {}
+        return self.last_hud
+
+    @property
+    def steps(self) -> int:
+        """Steps taken in the current episode."""
+        return self._steps
+
+    @property
+    def last_frame(self) -> np.ndarray | None:
+        """The last captured picture (HxWx3 RGB, as the game shows it), None before a reset:
+        what a scripted driver that reads pixels acts on."""
+        return None if self._frame is None else self._frame.image

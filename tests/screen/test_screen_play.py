@@ -161,3 +161,25 @@ def test_full_throttle_policy_holds_the_accelerator_with_the_wheel_straight() ->
     act = _make_policy("full-throttle", env=None, agent=None)
     for _ in range(3):
         np.testing.assert_array_equal(act(np.zeros((4, 128, 128), np.uint8)), [0.0, 1.0, 0.0])
+
+
+def test_road_follower_policy_reads_the_picture_and_the_hud_speed() -> None:
+    from pixeldrive.games import load_profile
+    from pixeldrive.play_screen import _make_policy
+
+    class FakeScreen:
+        profile = load_profile("torcs")
+        steps = 0
+        last_hud = {"speed": 40}
+        unwrapped = None
+        last_frame = np.full((480, 640, 3), 120, np.uint8)  # all gray: road everywhere
+
+    screen = FakeScreen()
+    screen.unwrapped = screen
+    act = _make_policy("road-follower", screen, None)
+    steer, accel, brake = act(np.zeros((4, 128, 128), np.uint8))
+    # a straight, empty road below its target speed: wheel straight, throttle, no brake
+    assert abs(steer) < 0.05 and accel > 0.5 and brake == 0.0
+    screen.profile = load_profile("torcs-chase")  # no road_follower section
+    with pytest.raises(ValueError, match="no `road_follower` section"):
+        _make_policy("road-follower", screen, None)
