@@ -76,13 +76,13 @@ def locked(path: str | None) -> Iterator[None]:
 
 
 def drive(track: str, policy: str, checkpoint: str | None, seconds: float,
-          lock: str | None) -> dict[str, Any]:
+          lock: str | None, game: str = "torcs") -> dict[str, Any]:
     """One `play --source screen` episode on `track`; its report plus the best lap."""
     from pixeldrive.games import load_profile
     from pixeldrive.play_screen import ScreenPlayOptions, play_screen
 
-    hz = load_profile("torcs").control_hz
-    options = ScreenPlayOptions(game="torcs", checkpoint=checkpoint, policy=policy,  # type: ignore[arg-type]
+    hz = load_profile(game).control_hz
+    options = ScreenPlayOptions(game=game, checkpoint=checkpoint, policy=policy,  # type: ignore[arg-type]
                                 headless=True, track=track, episodes=1,
                                 max_steps=max(1, round(seconds * hz)))
     with locked(lock):
@@ -110,7 +110,10 @@ def main() -> None:
     ap.add_argument("--tracks", default=",".join(TRAINING_ROAD_TRACKS),
                     help="comma-separated tracks (default: the training road tracks)")
     ap.add_argument("--checkpoint", help="the agent: a checkpoint, run folder or pretrained/NAME")
-    ap.add_argument("--policy", choices=("checkpoint", "random", "full-throttle"),
+    ap.add_argument("--game", default="torcs", help="the TORCS profile the agent and the "
+                    "baseline drive with (torcs: bumper view; torcs-chase: the chase view, with "
+                    "the off-tarmac detector)")
+    ap.add_argument("--policy", choices=("checkpoint", "random", "full-throttle", "road-follower"),
                     help="the agent without a checkpoint (default: checkpoint when given)")
     ap.add_argument("--seconds", type=float, default=150.0,
                     help="real-time seconds each agent episode drives (default 150)")
@@ -157,7 +160,7 @@ def main() -> None:
 
     results: dict[str, Any] = {
         "benchmark": "torcs", "machine": host(),
-        "agent": None if args.robot_only else {"policy": policy, "checkpoint": args.checkpoint,
+        "agent": None if args.robot_only else {"policy": policy, "checkpoint": args.checkpoint, "game": args.game,
                                                "seconds": args.seconds},
         "robot": {"module": args.robot, "idx": args.robot_idx, "laps": args.robot_laps},
         "car": "car7-trb1", "tracks": {}}
@@ -170,10 +173,10 @@ def main() -> None:
               f"{r['top_speed_kmh']:.0f} km/h, mean {r['mean_speed_kmh']} km/h, damage "
               f"{r['damage']:.0f}")
         if not args.robot_only and track in drive_on:
-            row["agent"] = drive(track, policy, args.checkpoint, args.seconds, args.lock)
+            row["agent"] = drive(track, policy, args.checkpoint, args.seconds, args.lock, args.game)
             print(f"{track}: agent ({policy}) {_summary(row['agent'])}")
         if track in baseline:
-            row["full_throttle"] = drive(track, "full-throttle", None, args.seconds, args.lock)
+            row["full_throttle"] = drive(track, "full-throttle", None, args.seconds, args.lock, args.game)
             print(f"{track}: full throttle {_summary(row['full_throttle'])}")
         results["tracks"][track] = row
     out = Path(args.out)
