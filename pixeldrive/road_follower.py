@@ -4,9 +4,13 @@ A teacher for imitation on games without a simulator's ground truth. Each frame:
 
 1. a road mask over a band of rows below the horizon: low-saturation pixels of middling
    brightness (asphalt), which excludes grass, sand, coloured edge lines and curbs (saturated)
-   and walls and shadows (dark), closed horizontally so the asphalt's texture leaves no holes;
+   and walls and shadows (dark), closed horizontally so the asphalt's texture leaves no holes,
+   then cut by the edge lines (yellow or white stripes): gray run-off and pit aprons beyond
+   them look like asphalt;
 2. on each sample row, the run of road pixels around the road's centre found on the row
-   below it (the picture's centre for the nearest row): its middle is the road's centre there;
+   below it (the picture's centre for the nearest row): its middle is the road's centre
+   there, or, where the run is wider than the road's width prior or runs out of the picture
+   beyond one edge line, half the prior's width from that line;
 3. steering: a PD law on the lateral offset of the near rows' centre plus the heading, the
    far rows' centre minus the near rows';
 4. speed: a target from how much the road bends between the near and far rows and how far up
@@ -50,6 +54,24 @@ class RoadFollowerConfig(BaseModel):
     near_rows: int = Field(3, ge=1)  # how many of the nearest samples make the "near" centre
     horizon_row: float = Field(0.5, gt=0.0, lt=1.0)  # the visible-length scan stops here
     min_run: float = Field(0.04, gt=0.0, le=1.0)  # narrower runs (fraction of width) are noise
+    # edge lines, the road's true boundary (gray run-off and pit aprons beyond them look like
+    # asphalt): yellow (OpenCV hue `line_hue`, saturated, bright) or white (gray and brighter
+    # than `white_min_value`); they cut the road mask unsmoothed, widened by `line_px`
+    edge_lines: bool = True
+    line_hue: tuple[int, int] = (15, 40)
+    line_min_saturation: int = Field(90, ge=0, le=255)
+    line_min_value: int = Field(110, ge=0, le=255)
+    white_min_value: int = Field(200, ge=0, le=255)
+    line_px: int = Field(3, ge=1, le=49)
+    # the road's width prior: on a flat road the width grows linearly below the horizon, so
+    # width / frame width = road_spread * (row - horizon_row) (rows as fractions of the
+    # height). A row bounded by edge lines on both sides measures it (an average at
+    # `spread_rate` per row); a row wider than `width_slack` times it, or open at the frame's
+    # edge, is cut to it from its edge line, else around the centre of the row below. None:
+    # no prior until one is measured.
+    road_spread: float | None = Field(None, gt=0.0)
+    spread_rate: float = Field(0.2, gt=0.0, le=1.0)
+    width_slack: float = Field(1.3, ge=1.0)
     # steering: steer = kp * near offset + kh * (far - near) + kd * d(near offset)/step
     kp: float = Field(1.2, ge=0.0)
     kh: float = Field(1.5, ge=0.0)
@@ -77,6 +99,8 @@ class RoadFollowerConfig(BaseModel):
                              f"{self.far_row}")
         if self.near_rows >= self.rows:
             raise ValueError(f"near_rows: {self.near_rows} must be fewer than rows {self.rows}")
+        if self.line_hue[0] > self.line_hue[1]:
+            raise ValueError(f"line_hue: {list(self.line_hue)} must be [low, high]")
         if self.min_speed > self.max_speed:
             raise ValueError(f"min_speed: {self.min_speed} is above max_speed {self.max_speed}")
         return self
@@ -100,6 +124,19 @@ def road_mask(frame: np.ndarray, cfg: RoadFollowerConfig) -> np.ndarray:
     return mask
 
 
+def line_mask(frame: np.ndarray, cfg: RoadFollowerConfig) -> np.ndarray:
+    """Boolean HxW mask of the edge lines (yellow or white stripes) in an RGB frame."""
+    hsv = cv2.cvtColor(np.ascontiguousarray(frame[..., :3]), cv2.COLOR_RGB2HSV)
+    h, s, v = hsv[..., 0], hsv[..., 1], hsv[..., 2]
+    yellow = ((h >= cfg.line_hue[0]) & (h <= cfg.line_hue[1]) & (s >= cfg.line_min_saturation)
+              & (v >= cfg.line_min_value))
+    white = (s <= cfg.max_saturation) & (v >= cfg.white_min_value)
+    lines = (yellow | white).astype(np.uint8)
+    if cfg.line_px > 1:
+        lines = cv2.dilate(lines, np.ones((1, cfg.line_px), np.uint8))
+    return lines.astype(bool)
+
+
 def run_around(row: np.ndarray, seed: int, min_len: int) -> tuple[int, int] | None:
     """(first, last) column of the run of True in `row` that holds `seed`, or else the run
     nearest to it at least `min_len` long; None when there is none."""
@@ -119,9 +156,44 @@ class RoadFollower:
     def __init__(self, config: RoadFollowerConfig | None = None) -> None:
         self.config = config or RoadFollowerConfig()
         self._last_offset: float | None = None
+        self.spread: float | None = self.config.road_spread
 
     def reset(self) -> None:
         self._last_offset = None
+        self.spread = self.config.road_spread
+
+    def _row_centre(self, run: tuple[int, int], lines: np.ndarray, seed: int, y_frac: float
+                    ) -> float:
+        """The road's centre (column) on a row whose road run is `run`, bounded by the edge
+        lines where they are and by the width prior where they are not."""
+        cfg = self.config
+        a, b = run
+        w = lines.size
+        reach = cfg.line_px + 2
+        left_line = bool(lines[max(0, a - reach):a].any())
+        right_line = bool(lines[b + 1:b + 1 + reach].any())
+        width = b - a + 1
+        below = y_frac - cfg.horizon_row
+        if left_line and right_line and below > 0:
+            measured = width / w / below
+            if self.spread is None:
+                self.spread = measured
+            elif 0.5 * self.spread < measured < 2.0 * self.spread:
+                self.spread += cfg.spread_rate * (measured - self.spread)
+            return (a + b) / 2
+        if self.spread is None or below <= 0:
+            return (a + b) / 2
+        expected = self.spread * below * w
+        open_side = a == 0 or b == w - 1
+        if width <= expected * cfg.width_slack and not (open_side and (left_line or right_line)):
+            return (a + b) / 2
+        if left_line:
+            return a + expected / 2
+        if right_line:
+            return b - expected / 2
+        if width <= expected:
+            return (a + b) / 2
+        return float(np.clip(seed, a + expected / 2, b - expected / 2))
 
     def centres(self, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         """Per sample row (nearest first): the road's centre as an offset from the picture's
@@ -133,6 +205,10 @@ class RoadFollower:
         bottom = int(cfg.near_row * h) + 1
         mask = np.zeros((h, w), bool)
         mask[top:bottom] = road_mask(frame[top:bottom], cfg)
+        lines = np.zeros((h, w), bool)
+        if cfg.edge_lines:
+            lines[top:bottom] = line_mask(frame[top:bottom], cfg)
+            mask &= ~lines
         ys = np.linspace(cfg.near_row * h, cfg.far_row * h, cfg.rows).astype(int)
         offsets = np.full(cfg.rows, np.nan)
         widths = np.zeros(cfg.rows)
@@ -142,10 +218,10 @@ class RoadFollower:
             run = run_around(mask[y], seed, min_len)
             if run is None:
                 break
-            centre = (run[0] + run[1]) / 2
+            centre = self._row_centre(run, lines[y], seed, y / h)
             offsets[i] = (centre - w / 2) / (w / 2)
             widths[i] = (run[1] - run[0] + 1) / w
-            seed = int(centre)
+            seed = int(np.clip(centre, 0, w - 1))
         # how far up the centre line the road goes on: from the near row to the horizon
         length = 0.0
         col = w // 2 if np.isnan(offsets[0]) else int(w / 2 * (1 + offsets[0]))

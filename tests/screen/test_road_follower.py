@@ -130,3 +130,69 @@ def test_a_profile_road_follower_section_reaches_the_controller() -> None:
     assert profile.road_follower is not None
     assert RoadFollower(profile.road_follower).config.kp == 2.0
     assert validate_profile({"name": "g", "window": "G"}).road_follower is None
+
+
+YELLOW = (230, 200, 30)  # an edge line: OpenCV hue ~26, saturated, bright
+
+
+def lined(left: Callable[[int], float], right: Callable[[int], float], apron: bool
+          ) -> np.ndarray:
+    """Grass below the horizon, asphalt between 6-pixel yellow lines starting at `left(y)`
+    and ending at `right(y)`; with `apron`, gray asphalt also beyond the right line to the
+    picture's edge (a pit apron or run-off that looks like road)."""
+    frame = synthetic(lambda y: 320, lambda y: 0)
+    xs = np.arange(W)
+    for y in range(HORIZON, H):
+        a, b = left(y), right(y)
+        frame[y, (xs >= a) & (xs < b)] = ASPHALT
+        if apron:
+            frame[y, xs >= b] = ASPHALT
+        frame[y, (xs >= a) & (xs < a + 6)] = YELLOW
+        frame[y, (xs >= b - 6) & (xs < b)] = YELLOW
+    return frame
+
+
+def test_an_apron_beyond_the_edge_line_does_not_pull_the_centre() -> None:
+    # the road: lines at x=170 and x=470 on every row, centred on 320; gray beyond the right
+    # line to the edge. Without the lines the road's run goes on to x=639 (centre ~405)
+    cfg = RoadFollowerConfig()
+    frame = lined(lambda y: 170, lambda y: 470, apron=True)
+    _, blind = RoadFollower(cfg.model_copy(update={"edge_lines": False})).act(frame, 50.0)
+    action, seen = RoadFollower(cfg).act(frame, 50.0)
+    assert blind["near"] > 0.2  # pulled right, towards the apron
+    assert seen["near"] == pytest.approx(0.0, abs=0.02)
+    assert abs(float(action[0])) < 0.03
+
+
+def test_two_edge_lines_measure_the_width_prior() -> None:
+    # lines 6 px wide at 120 and 520 (outer edges): the road's run is 126..513 after the
+    # lines (widened by line_px 3 to 119..126 and 513..520), 388 px; at the nearest row
+    # (y = int(0.72 * 480) = 345, 345/480 - 0.5 = 0.21875 below the horizon) that is
+    # 388 / 640 / 0.21875 = 2.77, the first row's measure, which later rows of the same width
+    # (further up: larger) move by at most spread_rate of their difference, and only when
+    # within 0.5-2x; the prior ends between 2.77 and 2.77 * 2
+    follower = RoadFollower(RoadFollowerConfig(spread_rate=0.2))
+    follower.act(lined(lambda y: 120, lambda y: 520, apron=False), 50.0)
+    assert follower.spread is not None and 2.7 < follower.spread < 5.6
+    follower.reset()
+    assert follower.spread is None
+
+
+def test_one_edge_line_and_the_width_prior_place_the_centre() -> None:
+    # only the left line is in the picture (x=100..105, widened to 99..106): the road runs
+    # from 107 to the picture's right edge. With road_spread 4, row y is expected to be
+    # 4 * (y/480 - 0.5) * 640 px wide, so its centre is 107 + half of that. The nearest three
+    # rows are y = 345, 332, 320 (linspace 0.72*480 .. 0.54*480 in 8, truncated)
+    # and the farthest y = 259. Steer: kp * near + kh * (far - near), no derivative yet.
+    cfg = RoadFollowerConfig(road_spread=4.0, kp=1.2, kh=1.5)
+    frame = lined(lambda y: 100, lambda y: W + 10, apron=False)
+    action, seen = RoadFollower(cfg).act(frame, 50.0)
+
+    def offset(y: int) -> float:
+        return (107 + 4 * (y / 480 - 0.5) * 640 / 2 - 320) / 320
+
+    near = float(np.mean([offset(y) for y in (345, 332, 320)]))  # ~0.12: right of the middle
+    far = offset(259)  # ~-0.51: the road's left edge converges towards the middle
+    assert seen["near"] == pytest.approx(near, abs=0.01)
+    assert seen["far"] == pytest.approx(far, abs=0.01)
+    assert float(action[0]) == pytest.approx(1.2 * near + 1.5 * (far - near), abs=0.02)
