@@ -66,9 +66,9 @@ class RoadFollowerConfig(BaseModel):
     # the road's width prior: on a flat road the width grows linearly below the horizon, so
     # width / frame width = road_spread * (row - horizon_row) (rows as fractions of the
     # height). A row bounded by edge lines on both sides measures it (an average at
-    # `spread_rate` per row); a row wider than `width_slack` times it, or open at the frame's
-    # edge, is cut to it from its edge line, else around the centre of the row below. None:
-    # no prior until one is measured.
+    # `spread_rate` per row); a row with one edge line has its centre half the prior from it;
+    # a row with none and wider than `width_slack` times the prior is cut to the prior around
+    # the centre of the row below. None: no prior until one is measured.
     road_spread: float | None = Field(None, gt=0.0)
     spread_rate: float = Field(0.2, gt=0.0, le=1.0)
     width_slack: float = Field(1.3, ge=1.0)
@@ -184,14 +184,11 @@ class RoadFollower:
         if self.spread is None or below <= 0:
             return (a + b) / 2
         expected = self.spread * below * w
-        open_side = a == 0 or b == w - 1
-        if width <= expected * cfg.width_slack and not (open_side and (left_line or right_line)):
-            return (a + b) / 2
-        if left_line:
-            return a + expected / 2
-        if right_line:
-            return b - expected / 2
-        if width <= expected:
+        # one line seen: the gray beyond the run's other end is torn by tyre marks and shade,
+        # or runs on into run-off; the line and the prior place the centre
+        if left_line != right_line:
+            return a + expected / 2 if left_line else b - expected / 2
+        if width <= expected * cfg.width_slack:
             return (a + b) / 2
         return float(np.clip(seed, a + expected / 2, b - expected / 2))
 

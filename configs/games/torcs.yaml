@@ -103,7 +103,8 @@ hud:
 
 # The scripted teacher (pixeldrive.road_follower) for this view: asphalt is gray (saturation
 # under 40, V 55-160) and smooth; walls are textured, edge lines and grass saturated. Rows are
-# fractions of the 480-pixel height: the horizon of the bumper view is at ~0.5.
+# fractions of the 480-pixel height: the horizon of the bumper view is at ~0.5. The yellow and
+# white edge lines (the defaults' colours match TORCS's) cut the mask; no width prior is set.
 road_follower:
   max_saturation: 40
   min_value: 55

@@ -118,6 +118,8 @@ def test_no_road_under_the_car_slows_down_and_flags_it() -> None:
     ({"max_saturation": 300}, "max_saturation"),
     ({"min_speed": 150, "max_speed": 100}, "min_speed"),
     ({"horizon_row": 0.6, "far_row": 0.55}, "horizon_row"),
+    ({"line_hue": [40, 15]}, "line_hue"),
+    ({"road_spread": -1.0}, "road_spread"),
 ])
 def test_bad_road_follower_fields_are_named(section: dict, field: str) -> None:
     with pytest.raises(ConfigError, match=rf"road_follower.*{field}"):
