@@ -16,15 +16,22 @@ a budget comparison can include them.
 
 from __future__ import annotations
 
+import json
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .agents import Agent
 from .agents.replay import ReplayMemory
 from .data import Dataset
+from .fileio import atomic_write_text
+
+if TYPE_CHECKING:
+    from .config import TrainConfig
+    from .train import Trainer
 
 
 @dataclass
@@ -156,3 +163,52 @@ def action_agreement(agent: Agent, demos: Demonstrations, table: np.ndarray | No
     per = close.mean(axis=0)
     return {"steer": float(per[0]), "accel": float(per[1]), "brake": float(per[2]),
             "mean": float(per.mean()), "all": float(close.all(axis=1).mean())}
+
+
+def cloning_memory(agent: Agent, cfg: TrainConfig, obs_shape: Sequence[int],
+                   demos: Demonstrations | None = None) -> ReplayMemory:
+    """The demonstrations as a replay memory; with `bc_weight`, the agent's cloning source."""
+    d = cfg.demonstrations
+    if demos is None:
+        demos = load_demonstrations(d.dataset, obs_shape, None, d.max_episodes)
+    memory = demo_memory(demos, obs_shape, cfg.discrete, cfg.replay_memory.n_step,
+                         cfg.discount_factor, cfg.seed, cfg.replay_memory.random_shift)
+    if d.bc_weight:
+        size = d.batch_size or cfg.replay_memory.sample_size
+        agent.bc_batches = lambda: memory.sample(size)
+        agent.bc_weight = d.bc_weight
+    return memory
+
+
+def learn_from_demonstrations(trainer: Trainer) -> None:
+    """What a fresh run does with `cfg.demonstrations` before its first env step: pretraining,
+    replay seeding, the cloning source; `demonstrations.json` in the run folder says how it went."""
+    cfg, d, agent = trainer.cfg, trainer.cfg.demonstrations, trainer.agent
+    shape = trainer.env.observation_space.shape
+    table = getattr(trainer.env, "table", None) if cfg.discrete else None
+    if cfg.discrete and table is None:
+        raise ValueError("demonstrations: a discrete agent learns from recorded controls "
+                         "only through a (steer, accel, brake) discretization")
+    demos = load_demonstrations(d.dataset, shape, table, d.max_episodes)
+    report: dict[str, Any] = {"dataset": d.dataset, "transitions": len(demos),
+                              "agreement_before": action_agreement(agent, demos, table)}
+    memory = cloning_memory(agent, cfg, shape, demos) if d.pretrain_updates or d.bc_weight \
+        else None
+    if d.pretrain_updates:
+        started = time.perf_counter()
+
+        def step(done: int, loss: float) -> None:
+            if trainer.progress and (done % 50 == 0 or done == d.pretrain_updates):
+                trainer.progress({"kind": "pretrain", "updates": done,
+                                  "total": d.pretrain_updates, "loss": loss,
+                                  "seconds": time.perf_counter() - started})
+        report.update(pretrain(agent, memory, d.pretrain_updates,
+                               d.batch_size or cfg.replay_memory.sample_size, d.margin,
+                               on_update=step, td=d.pretrain_td))
+        report["pretrain_seconds"] = time.perf_counter() - started
+        trainer.counters.wall_time += report["pretrain_seconds"]
+        report["agreement_after"] = action_agreement(agent, demos, table)
+    if d.seed_replay:
+        fill_memory(trainer.replay, demos)
+    trainer.counters.demo_steps = len(demos)
+    atomic_write_text(trainer.run_dir / "demonstrations.json", json.dumps(report, indent=1))

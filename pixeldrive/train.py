@@ -4,10 +4,9 @@
         config.yaml           the resolved config (every field)
         episodes.jsonl        one line per episode
         evals.jsonl           one line per evaluation on the held-out tracks
-        checkpoints/          step-XXXXXXXXX folders, `latest` (see pixeldrive.checkpoint) and
-                              `best`: the checkpoint of the best evaluation so far (most laps
-                              completed, then highest return), saved when it is made
+        checkpoints/          step-XXXXXXXXX folders, `latest` and `best` (the best evaluation's)
         report.json, report.png
+        events.out.tfevents.*  TensorBoard scalars keyed by env steps (pixeldrive.scalars)
 
 Stopping: the step or episode budget, the target score (mean return of the last 100
 episodes), Ctrl-C or SIGTERM (the first one finishes the step, writes a checkpoint and the
@@ -29,26 +28,32 @@ from typing import Any
 
 import numpy as np
 import torch
-import yaml
 
 from .agents import Agent, make_agent
 from .agents.replay import ReplayMemory
 from .checkpoint import (
+    CheckpointError,
     load_modules,
     load_optimizers,
     mark_best,
     prune_checkpoints,
     read_meta,
+    remove_stale_temporaries,
     resolve_checkpoint,
     save_checkpoint,
 )
-from .config import TrainConfig, dump_config, validate_config
+from .config import TrainConfig, check_device, dump_config
+from .demos import cloning_memory, learn_from_demonstrations
 from .envs.factory import make_env
 from .envs.wrappers import mirror_action
 from .evaluate import eval_rank, evaluate
 from .fileio import atomic_write_text, truncate_jsonl
+from .run_folder import discard_failed_run, load_run_config  # noqa: F401  (callers import it here)
+from .scalars import ScalarLogger
 from .sim.seeds import parse_seed_list
 from .stopping import StopFlag
+
+SCALAR_INTERVAL = 1000  # env steps between two writes of the update scalars (and at episode ends)
 
 
 @dataclass
@@ -63,13 +68,6 @@ class Counters:
     returns: list[float] = field(default_factory=list)  # the last 100 episode returns
     demo_steps: int = 0  # demonstrated transitions learned from (not env steps)
     stop_reason: str | None = None
-
-
-def load_run_config(run_dir: Path) -> TrainConfig:
-    path = run_dir / "config.yaml"
-    if not path.exists():
-        raise FileNotFoundError(f"{run_dir} is not a run folder (no config.yaml)")
-    return validate_config(yaml.safe_load(path.read_text()), str(path))
 
 
 def build_agent(cfg: TrainConfig, env, device: str) -> Agent:
@@ -88,7 +86,7 @@ class Trainer:
         torch.manual_seed(cfg.seed)
         if cfg.num_threads:
             torch.set_num_threads(cfg.num_threads)
-        self.device = cfg.device
+        self.device = check_device(cfg.device, "device")
         self.env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps)
         self.agent = build_agent(cfg, self.env, self.device)
         rm = cfg.replay_memory
@@ -108,12 +106,17 @@ class Trainer:
         self.start_training_at = cfg.start_training_at
         self.losses: deque[float] = deque(maxlen=100)
         self.ckpt_dir = self.run_dir / "checkpoints"
+        self.scalars = ScalarLogger(self.run_dir, tensorboard=False)  # the real one in train()
+        self._resumed = resume
+        self._made_dir = not self.run_dir.exists()
+        # a save killed half-way leaves its temporary folder (tens of MB): gone at the next start
+        remove_stale_temporaries(self.ckpt_dir)
         if resume:
             self._restore()
             # a budget or device given at resume is the run's config from now on
             atomic_write_text(self.run_dir / "config.yaml", dump_config(cfg))
             if cfg.demonstrations is not None and cfg.demonstrations.bc_weight:
-                self._demo_batches()  # the cloning source is not in the checkpoint
+                cloning_memory(self.agent, self.cfg, self.env.observation_space.shape)  # the cloning source is not in the checkpoint
         else:
             if (self.run_dir / "config.yaml").exists():
                 raise FileExistsError(f"{self.run_dir} already holds a run; use --resume to "
@@ -121,61 +124,12 @@ class Trainer:
             self.run_dir.mkdir(parents=True, exist_ok=True)
             atomic_write_text(self.run_dir / "config.yaml", dump_config(cfg))
             if cfg.demonstrations is not None:
-                self._learn_from_demonstrations()
+                try:
+                    learn_from_demonstrations(self)
+                except BaseException:
+                    self._discard_failed_start()
+                    raise
         self.eval_seeds = parse_seed_list(cfg.env.eval_track_seeds)
-
-    def _demo_batches(self, demos=None):
-        """The demonstrations as a replay memory; with bc_weight, the agent's cloning source."""
-        from .demos import demo_memory, load_demonstrations
-
-        cfg, d = self.cfg, self.cfg.demonstrations
-        shape = self.env.observation_space.shape
-        if demos is None:
-            demos = load_demonstrations(d.dataset, shape, None, d.max_episodes)
-        memory = demo_memory(demos, shape, cfg.discrete, cfg.replay_memory.n_step,
-                             cfg.discount_factor, cfg.seed, cfg.replay_memory.random_shift)
-        if d.bc_weight:
-            size = d.batch_size or cfg.replay_memory.sample_size
-            self.agent.bc_batches = lambda: memory.sample(size)
-            self.agent.bc_weight = d.bc_weight
-        return memory
-
-    def _learn_from_demonstrations(self) -> None:
-        from .demos import (
-            action_agreement,
-            fill_memory,
-            load_demonstrations,
-            pretrain,
-        )
-
-        cfg, d = self.cfg, self.cfg.demonstrations
-        shape = self.env.observation_space.shape
-        table = getattr(self.env, "table", None) if cfg.discrete else None
-        if cfg.discrete and table is None:
-            raise ValueError("demonstrations: a discrete agent learns from recorded controls "
-                             "only through a (steer, accel, brake) discretization")
-        demos = load_demonstrations(d.dataset, shape, table, d.max_episodes)
-        report: dict[str, Any] = {"dataset": d.dataset, "transitions": len(demos),
-                                  "agreement_before": action_agreement(self.agent, demos, table)}
-        memory = self._demo_batches(demos) if d.pretrain_updates or d.bc_weight else None
-        if d.pretrain_updates:
-            started = time.perf_counter()
-
-            def step(done: int, loss: float) -> None:
-                if self.progress and (done % 50 == 0 or done == d.pretrain_updates):
-                    self.progress({"kind": "pretrain", "updates": done,
-                                   "total": d.pretrain_updates, "loss": loss,
-                                   "seconds": time.perf_counter() - started})
-            report.update(pretrain(self.agent, memory, d.pretrain_updates,
-                                   d.batch_size or cfg.replay_memory.sample_size, d.margin,
-                                   on_update=step, td=d.pretrain_td))
-            report["pretrain_seconds"] = time.perf_counter() - started
-            self.counters.wall_time += report["pretrain_seconds"]
-            report["agreement_after"] = action_agreement(self.agent, demos, table)
-        if d.seed_replay:
-            fill_memory(self.replay, demos)
-        self.counters.demo_steps = len(demos)
-        atomic_write_text(self.run_dir / "demonstrations.json", json.dumps(report, indent=1))
 
     # -- checkpoints ------------------------------------------------------------------------
     def save(self) -> Path:
@@ -205,7 +159,18 @@ class Trainer:
     def _restore(self) -> None:
         ckpt = resolve_checkpoint(self.run_dir)
         meta = read_meta(ckpt)
+        if meta.get("policy_only"):
+            raise CheckpointError(f"{ckpt} is an exported policy: it cannot be resumed (it has "
+                                  "no critic or optimizer state); resume the run it came from")
         load_modules(ckpt, self.agent.modules(), meta)
+        try:
+            self._restore_state(ckpt, meta)
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+            raise CheckpointError(f"{ckpt / 'meta.json'}: the training state is incomplete or "
+                                  f"damaged ({type(exc).__name__}: {exc}); resume from an "
+                                  "earlier checkpoint") from None
+
+    def _restore_state(self, ckpt: Path, meta: dict[str, Any]) -> None:
         load_optimizers(ckpt, self.agent.optimizers(), meta)
         self.agent.load_exploration_state(meta["exploration"])
         self.agent.updates = int(meta["agent_updates"])
@@ -254,6 +219,7 @@ class Trainer:
         self.last_eval = {"steps": c.steps, "updates": c.updates, "train_time": train_time,
                           "eval_seconds": seconds, **summary}
         self._log("evals.jsonl", {**self.last_eval, "per_episode": result["per_episode"]})
+        self.scalars.evaluation(self.last_eval)
         return self.last_eval
 
     def _note_best(self) -> None:
@@ -289,7 +255,20 @@ class Trainer:
             return "target_score"
         return None
 
+    def _discard_failed_start(self) -> None:
+        if not self._resumed:
+            discard_failed_run(self.run_dir, self._made_dir)
+
     def train(self) -> dict[str, Any]:
+        """Run until a stop; a fresh run that fails before its first checkpoint is removed
+        (see `_discard_failed_start`), so the same command can simply be run again."""
+        try:
+            return self._train()
+        except BaseException:
+            self._discard_failed_start()
+            raise
+
+    def _train(self) -> dict[str, Any]:
         cfg, c, agent, replay = self.cfg, self.counters, self.agent, self.replay
         rm = cfg.replay_memory
         next_eval = (c.steps // cfg.eval_interval + 1) * cfg.eval_interval \
@@ -301,6 +280,8 @@ class Trainer:
         d = cfg.demonstrations
         random_start = cfg.strategy.random_start and not (d and d.pretrain_updates)
         anneal = any(o.final_learning_rate is not None for o in cfg.optimizers().values())
+        self.scalars = ScalarLogger(self.run_dir, cfg.tensorboard, cfg.wandb,
+                                    cfg.model_dump(mode="json"), resume_step=c.steps or None)
         with StopFlag() as stop:
             try:
                 while self._done() is None and not stop.requested:
@@ -327,6 +308,9 @@ class Trainer:
                             m = agent.update(replay.sample(rm.sample_size))
                             c.updates += 1
                             self.losses.append(m.get("loss", m.get("critic_loss", 0.0)))
+                            self.scalars.update(m)
+                        if c.steps % SCALAR_INTERVAL == 0:
+                            self.scalars.write_updates(c.steps, c.updates, agent)
                         if next_eval is not None and c.steps >= next_eval:
                             self.run_eval()
                             self._note_best()
@@ -354,6 +338,7 @@ class Trainer:
                         self._note_best()
                 c.wall_time = self.elapsed()
                 self.save()
+                self.scalars.close()
                 from .report import write_report
                 write_report(self.run_dir)
         return {"stop_reason": c.stop_reason, "steps": c.steps, "episodes": c.episodes,
@@ -374,6 +359,8 @@ class Trainer:
                "wall_time": c.wall_time}
         c.episodes += 1
         self._log("episodes.jsonl", row)
+        self.scalars.episode(row)
+        self.scalars.write_updates(c.steps, c.updates, self.agent)
         if self.progress:
             self.progress({"kind": "episode", **row, "last_eval": self.last_eval,
                            "total_steps": self.cfg.total_steps})

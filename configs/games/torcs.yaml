@@ -26,7 +26,8 @@ reset:
   settle: 1.0
   countdown: 3.0
 
-# TORCS's picture is never perfectly still (the dashboard and smoke animate), so the stuck
+# The near chase view (camera 0) with the pixel reward and the off-tarmac detector fitted for it:
+# torcs-chase.yaml. TORCS's picture is never perfectly still (the dashboard and smoke animate), so the stuck
 # detector allows a little more change than for the built-in window.
 reward:
   source: constant
@@ -57,6 +58,8 @@ launch:
     laps: 20
     width: 640
     height: 480
+    camera: 4          # bumper (0: near chase, as torcs-chase.yaml uses)
+    fov_factor: 0.3
   display_size: 800x600
   timeout: 30
   edits:
@@ -69,9 +72,9 @@ launch:
     # camera: the bumper view (F2's fifth, no car body): the road ahead fills the picture; the
     # near chase view (camera 0) hides it behind the car. fov factor 0.3 instead of 2 draws
     # less distant scenery: ~45 fps instead of ~14 with llvmpipe at 640x480 (TORCS's counter)
-    - {file: .torcs/config/graph.xml, section: Display Mode/Player, attribute: camera, value: "4", kind: num}
+    - {file: .torcs/config/graph.xml, section: Display Mode/Player, attribute: camera, value: "{camera}", kind: num}
     - {file: .torcs/config/graph.xml, section: Display Mode/Player, attribute: camera head list, value: "0", kind: num}
-    - {file: .torcs/config/graph.xml, section: Graphic, attribute: fov factor, value: "0.3", kind: num}
+    - {file: .torcs/config/graph.xml, section: Graphic, attribute: fov factor, value: "{fov_factor}", kind: num}
     # the race: one human driver in car7-trb1 on {track}, {laps} laps
     - {file: .torcs/config/raceman/quickrace.xml, section: Tracks/1, attribute: name, value: "{track}"}
     - {file: .torcs/config/raceman/quickrace.xml, section: Tracks/1, attribute: category, value: "{category}"}

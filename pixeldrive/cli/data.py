@@ -21,6 +21,7 @@ from .common import (
     set_threads,
     threads_arg,
 )
+from .dataset_io import run_export, run_import
 
 DATASET_HELP = ("a dataset folder: manifest.json plus episodes/episode_NNNNNN.h5, one HDF5 file "
                 "per episode (docs/datasets.md)")
@@ -128,6 +129,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "timestamp column nor time-stamped file names exist")
     m.add_argument("--force", action="store_true", help="replace an existing dataset in --out")
     m.set_defaults(func=run_import)
+    x = dsub.add_parser(
+        "export", help="write a dataset in another library's format (Minari)",
+        description="Write the dataset as a Minari dataset, by Minari's own writer: the stacked "
+        "observations the env returned (lossless), actions, rewards, terminations, truncations "
+        "and the numeric info fields; `minari.load_dataset(ID)` then reads it (with "
+        "MINARI_DATASETS_PATH set to --out). Needs `pip install 'pixeldrive[minari]'`.",
+        formatter_class=fmt)
+    x.add_argument("dataset", help=DATASET_HELP)
+    x.add_argument("--format", choices=("minari",), default="minari", help="the target format")
+    x.add_argument("--out", metavar="DIR", help="the Minari datasets root to write under "
+                   "(default: Minari's, $MINARI_DATASETS_PATH or ~/.minari/datasets)")
+    x.add_argument("--id", dest="dataset_id", metavar="ID", help="the Minari dataset id "
+                   "(default: pixeldrive/<folder name>-v0)")
+    x.set_defaults(func=run_export)
     d.set_defaults(func=lambda args: d.print_help() or 2)
 
 
@@ -349,25 +364,6 @@ def run_verify(args: argparse.Namespace) -> int:
         console.print(f"OK: {report.episodes} episodes, {report.steps:,} steps, "
                       f"{report.frames:,} frames read and checked")
         return 0
-    console.print(f"[red]{len(report.problems)} problem(s)[/red]; {report.episodes} of "
+    console.print(f"[red]{len(report.problems)} problem(s)[/red]; {report.clean} of "
                   f"{len(ds)} episodes read cleanly")
     return 1
-
-
-def run_import(args: argparse.Namespace) -> int:
-    from ..data import import_folder
-
-    bar = progress_bar("import")
-    task = bar.add_task("import", total=None, status="")
-
-    def row(k: int, n: int) -> None:
-        check_ctrl_c()
-        bar.update(task, completed=k, total=n)
-
-    with bar, ctrl_c_at_step_boundary() as check_ctrl_c:
-        s = import_folder(args.images_dir, args.csv, args.mapping, out=args.out,
-                          preset=args.preset, force=args.force, raw=args.raw, size=args.size,
-                          fps=args.fps, on_row=row)
-    console.print(f"imported {s.steps + 1} frames ({s.steps} steps) as episode {s.index} of "
-                  f"{args.out} → {s.path.name}")
-    return 0

@@ -6,7 +6,7 @@ import argparse
 import json
 from typing import Any
 
-from .common import HelpFormatter, console, set_threads, threads_arg, track_arg
+from .common import HelpFormatter, console, device_arg, set_threads, threads_arg, track_arg
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -30,17 +30,23 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                          "image (m1005: right-hand corners)")
     pl.add_argument("--video", metavar="PATH", help="write the drive, in the sim's color "
                     "view, to this MP4 (--source sim)")
-    pl.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda")
+    pl.add_argument("--device", type=device_arg, default="cpu",
+                    help="torch device, e.g. cpu or cuda")
+    pl.add_argument("--trust-source", action="store_true", help="trust a checkpoint whose env.source names a Python module (gym:MODULE:ID), "
+                   "which building its env imports (see docs/security.md)")
 
     g = pl.add_argument_group(
         "screen (--source screen)",
         "drive a game on the screen; its profile (configs/games/NAME.yaml) says which window "
         "to capture, which keys or gamepad to use and how to restart a race")
     g.add_argument("--game", default="pixeldrive",
-                   help="a shipped profile (pixeldrive, torcs) or a profile YAML file")
+                   help="a shipped profile (pixeldrive, torcs, torcs-chase) or a profile YAML "
+                   "file")
     g.add_argument("--policy", choices=POLICIES, default=None,
                    help="checkpoint (default when --checkpoint is given), random (default "
-                   "otherwise: checks capture, keys and resets end to end) or "
+                   "otherwise: checks capture, keys and resets end to end), full-throttle "
+                   "(accelerator down, wheel straight: the baseline), road-follower (the "
+                   "profile's scripted pixel driver: reads the picture and the HUD speed) or "
                    "keyboard-passthrough (you drive; the loop sends nothing and measures)")
     g.add_argument("--headless", action="store_true",
                    help="run on a private virtual display (Xvfb) and start the game there "
@@ -52,6 +58,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "g-track-1 for torcs; default: the profile's)")
     g.add_argument("--json", action="store_true", help="print one JSON object per episode on "
                    "stdout (laps, lap_times, max_speed_kmh, mean_speed_kmh, off_road_steps, "
+                   "clean_laps, "
                    "steps, termination, timing); progress stays on stderr")
     g.add_argument("--title", help="capture this window title instead of the profile's")
     g.add_argument("--hz", type=float, help="control rate instead of the profile's control_hz")
@@ -72,21 +79,23 @@ def run_play(args: argparse.Namespace) -> int:
                          "(0, until Ctrl-C, is for --source screen)")
     from ..envs.factory import make_env
     from ..episodes import run_episodes
-    from ..saved import load_agent
-    from ..video import VideoWriter
+    from ..saved import check_source_trusted, load_agent
+    from ..video import DriveHud, VideoWriter
 
     set_threads(args.torch_threads)
     cfg, agent, ckpt = load_agent(args.checkpoint, args.device)
+    check_source_trusted(cfg, ckpt, args.trust_source)
     env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True,
                    track_seeds=[args.track_seed],
                    render_mode="rgb_array" if args.video else None)
-    writer = None
+    writer, hooks = None, {}
     if args.video:
         size = env.unwrapped.render_size
         writer = VideoWriter(args.video, env.metadata.get("render_fps", 10), size)
+        hud = DriveHud(writer.write)  # speed, lap and step in the corner of every frame
+        hooks = {"on_reset": hud.on_reset, "on_step": hud.on_step, "on_frame": hud.on_frame}
     try:
-        for st in run_episodes(env, agent.greedy(), args.episodes, seed=0,
-                               on_frame=writer.write if writer else None):
+        for st in run_episodes(env, agent.greedy(), args.episodes, seed=0, **hooks):
             lap = f"{st.lap_time:.1f} s" if st.lap_time is not None else "—"
             console.print(f"episode {st.episode}: track {st.track_seed}  lap {lap}  progress "
                           f"{st.laps_done:.2f} laps  mean speed {st.mean_speed * 3.6:.0f} km/h  "

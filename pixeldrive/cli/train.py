@@ -8,7 +8,15 @@ import time
 from pathlib import Path
 
 from ..agents.registry import DEFAULT_PRESET, PRESETS
-from .common import HelpFormatter, console, set_threads, threads_arg
+from .common import (
+    HelpFormatter,
+    console,
+    device_arg,
+    seed_list_arg,
+    set_arg,
+    set_threads,
+    threads_arg,
+)
 
 
 def _overrides(args: argparse.Namespace) -> dict:
@@ -22,12 +30,8 @@ def _overrides(args: argparse.Namespace) -> dict:
     if args.source is not None:
         out["env.source"] = args.source
     for item in args.set or []:
-        key, sep, raw = item.partition("=")
-        if not sep:
-            raise ValueError(f"--set expects FIELD=VALUE, got {item!r}")
-        import yaml
-
-        out[key.strip()] = yaml.safe_load(raw)
+        key, value = set_arg(item)
+        out[key] = value
     return out
 
 
@@ -48,7 +52,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "total_steps, 300,000 in the from-scratch presets)")
     p.add_argument("--seed", type=int, help="seed of the run: weights, exploration, track "
                    "order (default: the config's seed, 0)")
-    p.add_argument("--device", help="torch device, e.g. cpu or cuda (default: the config's "
+    p.add_argument("--device", type=device_arg, help="torch device, e.g. cpu or cuda (default: the config's "
                    "device, cpu)")
     p.add_argument("--run-dir", help="run folder (default: runs/<time>-<algorithm>)")
     p.add_argument("--resume", metavar="RUN", help="continue the run in this folder from its "
@@ -66,11 +70,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "of its best evaluation during training), or `pretrained`")
     e.add_argument("--episodes", type=int, default=None,
                    help="episodes (default: one per track seed)")
-    e.add_argument("--track-seeds", default=None,
+    e.add_argument("--track-seeds", type=seed_list_arg, default=None,
                    help="e.g. 1000-1019 (default: the config's eval_track_seeds)")
-    e.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda")
+    e.add_argument("--device", type=device_arg, default="cpu", help="torch device, e.g. cpu or cuda")
     e.add_argument("--threads", type=threads_arg, default=None,
                    help="torch CPU threads (default: torch's; 1 beside other runs)")
+    e.add_argument("--trust-source", action="store_true", help="trust a checkpoint whose env.source names a Python module (gym:MODULE:ID), "
+                   "which building its env imports (see docs/security.md)")
     e.add_argument("--json", action="store_true", help="print one JSON object")
     e.add_argument("--out", metavar="FILE", help="also write the JSON object (per-episode rows "
                    "included) to FILE, atomically")
@@ -81,11 +87,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Copy the policy network of a checkpoint (the actor, or the Q network) "
         "into a checkpoint of its own under OUT, without critic, target networks or optimizer "
         "state: a third of the size, enough for `eval` and `play`, not for `--resume`. "
-        "With --eval, the JSON of `pixeldrive eval --out` is copied beside it as eval.json.",
+        "With --eval, the JSON of `pixeldrive eval --out` is copied beside it as eval.json. "
+        "--format onnx or torchscript writes the policy as one graph for other runtimes "
+        "instead (uint8 frames in, controls or Q values and their argmax out), with a model "
+        "card (README.md) beside it.",
         formatter_class=HelpFormatter)
     x.add_argument("checkpoint", help="checkpoint folder or run folder")
     x.add_argument("--out", required=True, help="folder to write into (e.g. models/pretrained)")
-    x.add_argument("--eval", metavar="FILE", help="an eval JSON to ship beside it")
+    x.add_argument("--eval", metavar="FILE", help="an eval JSON to ship beside it (onnx, "
+                   "torchscript: to quote in the model card)")
+    x.add_argument("--format", choices=("safetensors", "onnx", "torchscript"),
+                   default="safetensors", help="safetensors: a checkpoint pixeldrive loads; "
+                   "onnx, torchscript: policy.onnx / policy.pt for other runtimes")
     x.add_argument("--name", help="the exported checkpoint's folder name (default: the "
                    "source checkpoint's, e.g. step-000300000)")
     x.set_defaults(func=run_export)
@@ -236,7 +249,7 @@ def run_train(args: argparse.Namespace) -> int:
 def run_eval(args: argparse.Namespace) -> int:
     from ..envs.factory import make_env
     from ..evaluate import evaluate
-    from ..saved import load_agent
+    from ..saved import check_source_trusted, load_agent
     from ..sim.seeds import parse_seed_list
 
     if args.episodes is not None and args.episodes < 1:
@@ -244,6 +257,7 @@ def run_eval(args: argparse.Namespace) -> int:
                          "for one episode per track seed)")
     set_threads(args.threads)
     cfg, agent, ckpt = load_agent(args.checkpoint, args.device)
+    check_source_trusted(cfg, ckpt, args.trust_source)
     seeds = parse_seed_list(args.track_seeds or cfg.env.eval_track_seeds)
     episodes = args.episodes or len(seeds)
     env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True, track_seeds=seeds)
@@ -299,6 +313,13 @@ def run_export(args: argparse.Namespace) -> int:
     from ..fileio import atomic_write_text
     from ..saved import export_policy
 
+    if args.format != "safetensors":
+        from ..export import export_model
+
+        path = export_model(args.checkpoint, args.out, args.format, args.eval)
+        console.print(f"policy written to {path} ({path.stat().st_size / 2**20:.1f} MiB), "
+                      f"model card {path.parent / 'README.md'}")
+        return 0
     cfg, ckpt = export_policy(args.checkpoint, args.out, args.name)
     out = Path(args.out)
     atomic_write_text(out / "config.yaml", dump_config(cfg))

@@ -140,6 +140,8 @@ def test_hud_stats_count_laps_after_the_first_and_ignore_misreads() -> None:
     assert out["max_speed_kmh"] == 120
     assert out["mean_speed_kmh"] == round(790 / 11, 1)
     assert out["off_road_steps"] == 1
+    # the off-road step (t=20) was in the lap that ended at t=41; the next one was clean
+    assert out["clean_laps"] == 1
 
 
 def test_hud_stats_say_nothing_without_a_hud() -> None:
@@ -148,4 +150,36 @@ def test_hud_stats_say_nothing_without_a_hud() -> None:
     stats = HudStats()
     stats.add({"hud": {}, "reward_info": {}}, 0.0)
     assert stats.fields() == {"laps": None, "lap_times": None, "max_speed_kmh": None,
-                              "mean_speed_kmh": None, "off_road_steps": None}
+                              "mean_speed_kmh": None, "off_road_steps": None,
+                              "clean_laps": None}
+
+
+def test_full_throttle_policy_holds_the_accelerator_with_the_wheel_straight() -> None:
+    from pixeldrive.play_screen import POLICIES, _make_policy
+
+    assert "full-throttle" in POLICIES
+    act = _make_policy("full-throttle", env=None, agent=None)
+    for _ in range(3):
+        np.testing.assert_array_equal(act(np.zeros((4, 128, 128), np.uint8)), [0.0, 1.0, 0.0])
+
+
+def test_road_follower_policy_reads_the_picture_and_the_hud_speed() -> None:
+    from pixeldrive.games import load_profile
+    from pixeldrive.play_screen import _make_policy
+
+    class FakeScreen:
+        profile = load_profile("torcs")
+        steps = 0
+        last_hud = {"speed": 40}
+        unwrapped = None
+        last_frame = np.full((480, 640, 3), 120, np.uint8)  # all gray: road everywhere
+
+    screen = FakeScreen()
+    screen.unwrapped = screen
+    act = _make_policy("road-follower", screen, None)
+    steer, accel, brake = act(np.zeros((4, 128, 128), np.uint8))
+    # a straight, empty road below its target speed: wheel straight, throttle, no brake
+    assert abs(steer) < 0.05 and accel > 0.5 and brake == 0.0
+    screen.profile = load_profile("torcs-chase")  # no road_follower section
+    with pytest.raises(ValueError, match="no `road_follower` section"):
+        _make_policy("road-follower", screen, None)
