@@ -30,9 +30,14 @@ pytestmark = pytest.mark.skipif(not Path(TORCS_BIN).exists() or shutil.which("Xv
                                 "xvfb, or PIXELDRIVE_TORCS=1 bash scripts/bootstrap.sh)")
 
 
-def _game_pids() -> set[int]:
-    out = subprocess.run(["pgrep", "-f", TORCS_BIN], capture_output=True, text=True).stdout
-    return {int(p) for p in out.split()}
+def _alive(pid: int) -> bool:
+    """Whether process `pid` still runs (a zombie counts as gone): other TORCS runs on the
+    same machine are none of this test's business, so it follows its own game's pid only."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
 
 
 def _grab(shot: mss.base.MSSBase, region: object) -> np.ndarray:
@@ -67,11 +72,11 @@ def _keys_down(display_name: str, names: list[str]) -> list[str]:
 
 
 def test_launch_drive_steer_restart_and_stop() -> None:
-    before = _game_pids()
     profile = load_profile("torcs")
     hud = HudReader.from_profile(profile)
     launcher = GameLauncher(profile, track="g-track-1")
     with launcher:
+        game_pid = launcher.process.pid
         display = launcher.display
         assert display is not None
         act = make_actuator("xtest", **profile.actuator_kwargs("xtest", display))
@@ -108,16 +113,15 @@ def test_launch_drive_steer_restart_and_stop() -> None:
             act.close()
         assert _keys_down(display, ["Up", "Down", "Left", "Right"]) == []
     assert not launcher.running() and launcher.home is not None and not launcher.home.exists()
-    assert _game_pids() <= before
+    assert not _alive(game_pid)
 
 
 def test_sigterm_stops_the_game_and_its_display(tmp_path: Path) -> None:
-    before = _game_pids()
     script = textwrap.dedent(f"""
         import sys, time
         from pixeldrive.launch import GameLauncher
         g = GameLauncher("torcs", track="g-track-1").start()
-        open({str(tmp_path / 'ready')!r}, "w").write(g.display)
+        open({str(tmp_path / 'ready')!r}, "w").write(f"{{g.display}} {{g.process.pid}}")
         time.sleep(120)
     """)
     proc = subprocess.Popen([sys.executable, "-c", script], cwd=Path(__file__).parents[2])
@@ -126,13 +130,15 @@ def test_sigterm_stops_the_game_and_its_display(tmp_path: Path) -> None:
         while not (tmp_path / "ready").exists():
             assert proc.poll() is None and time.monotonic() < deadline
             time.sleep(0.2)
-        display = (tmp_path / "ready").read_text()
-        assert _game_pids() - before
+        time.sleep(0.2)  # the file is written in one call; let it be closed
+        display, pid = (tmp_path / "ready").read_text().split()
+        game_pid = int(pid)
+        assert _alive(game_pid)
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(timeout=20) != 0
     finally:
         if proc.poll() is None:
             proc.kill()
     time.sleep(0.5)
-    assert _game_pids() <= before
+    assert not _alive(game_pid)
     assert not os.path.exists(f"/tmp/.X11-unix/X{display.lstrip(':')}")
