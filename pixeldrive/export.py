@@ -23,14 +23,14 @@ from typing import Any
 
 import numpy as np
 import torch
-import yaml
 from torch import nn
 
 from .agents import Agent
 from .checkpoint import read_meta
-from .config import TrainConfig, dump_config
+from .config import dump_config
 from .envs.wrappers import control_table
 from .fileio import atomic_write_text
+from .model_card import model_card
 from .saved import load_agent
 
 GRAPH_FORMATS = {"onnx": "policy.onnx", "torchscript": "policy.pt"}
@@ -136,113 +136,26 @@ def export_model(name_or_path: str, out: str | Path, fmt: str,
         atomic_write_text(out / "action_table.csv", "\n".join(["index,steer,accel,brake", *rows])
                           + "\n")
     evaluation = find_evaluation(ckpt, eval_file)
-    atomic_write_text(out / "README.md", model_card(cfg, meta, ckpt, path, obs_shape, pixels,
-                                                    evaluation))
+    evaluations = [evaluation] if evaluation else []
+    atomic_write_text(out / "README.md", model_card(cfg, meta, ckpt, obs_shape, pixels,
+                                                    evaluations, name_or_path, graph=path))
     return path
 
 
-def find_evaluation(ckpt: Path, eval_file: str | Path | None) -> dict[str, Any] | None:
-    """The evaluation to quote: `eval_file`, else an eval.json beside the checkpoint (a shipped
-    agent's), else the run's last evaluation (evals.jsonl of the run folder above it)."""
+def find_evaluation(ckpt: Path, eval_file: str | Path | None
+                    ) -> tuple[str, dict[str, Any]] | None:
+    """The evaluation to quote, with the file it came from: `eval_file`, else an eval.json
+    beside the checkpoint (a shipped agent's), else the run's last evaluation (evals.jsonl of
+    the run folder above it)."""
     if eval_file is not None:
-        return json.loads(Path(eval_file).read_text())
+        return Path(eval_file).name, json.loads(Path(eval_file).read_text())
     for folder in (ckpt.parent, ckpt.parent.parent):
         if (folder / "eval.json").is_file():
-            return json.loads((folder / "eval.json").read_text())
+            return "eval.json", json.loads((folder / "eval.json").read_text())
         if (folder / "evals.jsonl").is_file():
             from .fileio import read_jsonl
 
             rows = read_jsonl(folder / "evals.jsonl")
             if rows:
-                return rows[-1]
+                return "evals.jsonl", rows[-1]
     return None
-
-
-EVAL_LINES = (("episodes", "evaluation episodes", "{:.0f}"),
-              ("lap_completion_rate", "laps completed (share of episodes)", "{:.2f}"),
-              ("mean_progress", "mean progress (laps)", "{:.3f}"),
-              ("mean_speed", "mean speed (m/s)", "{:.1f}"),
-              ("speed_vs_expert", "speed vs the scripted expert", "{:.3f}"),
-              ("off_track_rate", "off-road rate", "{:.2f}"),
-              ("mean_return", "mean return", "{:.1f}"))
-
-
-def model_card(cfg: TrainConfig, meta: dict[str, Any], ckpt: Path, graph: Path,
-               obs_shape: tuple[int, ...], pixels: bool,
-               evaluation: dict[str, Any] | None) -> str:
-    """The README.md written beside an exported graph."""
-    e, discrete = cfg.env, meta.get("n_actions") is not None
-    counters = meta.get("counters") or {}
-    steps, demos = counters.get("steps", 0), counters.get("demo_steps", 0)
-    trained = (f"for {steps:,} env steps ({counters.get('updates', 0):,} updates)" if steps
-               else "without env steps") + (f", from {demos:,} demonstrated transitions"
-                                            if demos else "")
-    shape = ", ".join(["N", *map(str, obs_shape)])
-    obs_line = (f"`obs`: uint8 `({shape})`, 0..255: the last {e.stack} frames of the "
-                f"{e.camera} camera, gray, {e.size}×{e.size} (`pixeldrive.envs.preprocess."
-                "preprocess_frame`), oldest first — exactly Race-v0's observation. Scaling by "
-                "1/255 happens inside the graph." if pixels else
-                f"`obs`: float32 `({shape})`, the sim's low-dimensional state (obs_type: state).")
-    if discrete:
-        d = e.discrete
-        out_lines = [
-            f"- `q_values`: float32 `(N, {meta['n_actions']})`, one Q value per discrete action.",
-            "- `action`: int64 `(N,)`, the argmax of `q_values` (the greedy action).",
-            "",
-            f"Action index → controls (`action_table.csv` lists all {meta['n_actions']}): "
-            f"`index = (i_steer · {d.accel} + i_accel) · {d.brake} + i_brake`, with steer "
-            f"`linspace(-1, 1, {d.steer})[i_steer]` (0 = full left), accel "
-            f"`linspace(0, 1, {d.accel})[i_accel]`, brake `linspace(0, 1, {d.brake})[i_brake]`.",
-        ]
-    else:
-        out_lines = ["- `controls`: float32 `(N, 3)`: steer (−1 full left … 1 full right), "
-                     "accel (0..1), brake (0..1) — Race-v0's action."]
-    run = "python -c \"import onnxruntime as ort, numpy as np; " \
-        "s = ort.InferenceSession('policy.onnx'); " \
-        f"print(s.run(None, {{'obs': np.zeros((1, {', '.join(map(str, obs_shape))}), " \
-        f"np.{'uint8' if pixels else 'float32'})}}))\"" if graph.suffix == ".onnx" else \
-        "python -c \"import torch; m = torch.jit.load('policy.pt'); " \
-        f"print(m(torch.zeros(1, {', '.join(map(str, obs_shape))}, " \
-        f"dtype=torch.{'uint8' if pixels else 'float32'})))\""
-    lines = [
-        f"# pixeldrive {cfg.algorithm} policy ({graph.name})",
-        "",
-        f"A {cfg.algorithm.upper()} driving policy of pixeldrive, trained on the built-in sim "
-        f"(`pixeldrive/Race-v0`, {e.difficulty} tracks {e.track_seeds}) {trained}"
-        + (". It drives from pixels alone." if pixels else ", from the sim's state vector."),
-        "",
-        f"Exported from `{meta.get('exported_from', str(ckpt))}`: the policy network alone "
-        "(no critic, target networks or optimizer state), float32.",
-        "",
-        "## Inputs",
-        "",
-        f"- {obs_line}",
-        "",
-        "## Outputs",
-        "",
-        *out_lines,
-        "",
-        "## Use",
-        "",
-        "```",
-        run,
-        "```",
-        "",
-        "In pixeldrive itself the safetensors checkpoint is what `pixeldrive eval` and "
-        "`pixeldrive play` load; this file is for other runtimes.",
-        "",
-    ]
-    if evaluation:
-        lines += ["## Evaluation", "",
-                  "Held-out tracks, grid start, no exploration (the run's or the shipped "
-                  "eval.json's figures):", "",
-                  "| figure | value |", "|---|---|"]
-        lines += [f"| {label} | {fmt.format(evaluation[k])} |" for k, label, fmt in EVAL_LINES
-                  if evaluation.get(k) is not None]
-        lines.append("")
-    train = {k: v for k, v in cfg.model_dump(mode="json").items()
-             if k in ("algorithm", "total_steps", "seed", "discount_factor", "network",
-                      "replay_memory", "start_training_at", "demonstrations")}
-    lines += ["## Training config", "", "The main fields (all of them in `config.yaml`):", "",
-              "```yaml", yaml.safe_dump(train, sort_keys=False).rstrip(), "```", ""]
-    return "\n".join(lines)
