@@ -18,6 +18,7 @@ from __future__ import annotations
 import copy
 import json
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -159,3 +160,37 @@ def find_evaluation(ckpt: Path, eval_file: str | Path | None
             if rows:
                 return "evals.jsonl", rows[-1]
     return None
+
+
+def onnx_policy(path: str | Path, threads: int = 1) -> Callable[[np.ndarray], Any]:
+    """An `act(obs)` that drives with an exported `policy.onnx` (`path`: the export folder or
+    the file) through onnxruntime, for `pixeldrive.episodes.run_episodes` or `evaluate`: the
+    controls (float32, 3) of a continuous policy, the action index (int) of a Q network —
+    what `Agent.greedy()` returns for the same observation."""
+    try:
+        import onnxruntime as ort
+    except ImportError as exc:
+        raise ImportError("onnx_policy needs onnxruntime: pip install 'pixeldrive[export]'"
+                          ) from exc
+    path = Path(path)
+    graph = path / GRAPH_FORMATS["onnx"] if path.is_dir() else path
+    if not graph.is_file():
+        raise FileNotFoundError(f"{graph} does not exist; write it with `pixeldrive export "
+                                "CHECKPOINT --out DIR --format onnx`")
+    options = ort.SessionOptions()
+    options.intra_op_num_threads, options.inter_op_num_threads = threads, 1
+    session = ort.InferenceSession(str(graph), options, providers=["CPUExecutionProvider"])
+    outputs = {o.name for o in session.get_outputs()}
+    discrete = "action" in outputs
+    if not discrete and "controls" not in outputs:
+        raise ValueError(f"{graph}: outputs {sorted(outputs)} are not a pixeldrive policy's "
+                         "(`controls`, or `q_values` and `action`); export it again")
+    dtype = np.uint8 if session.get_inputs()[0].type == "tensor(uint8)" else np.float32
+
+    def act(obs: np.ndarray) -> Any:
+        batch = np.asarray(obs, dtype=dtype)[None]
+        if discrete:
+            return int(session.run(["action"], {"obs": batch})[0][0])
+        return session.run(["controls"], {"obs": batch})[0][0].astype(np.float32)
+
+    return act
