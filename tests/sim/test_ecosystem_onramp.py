@@ -129,3 +129,21 @@ def test_the_zoo_hyperparameters_build_an_sb3_td3() -> None:
     assert model.learning_rate == pytest.approx(3e-4) and model.policy_delay == 2
     env.close()
 
+
+
+@pytest.mark.timeout(300)
+def test_sb3_td3_runs_a_thousand_steps_on_the_wrapped_env_without_a_warning() -> None:
+    from stable_baselines3 import TD3
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        env = SymmetricActions(gym.make("pixeldrive/Race-v0", track_seed="oval"))
+        # learning_starts past the run: the random warm-up only, so 1,000 steps stay cheap,
+        # and every episode end and buffer write of the doc's settings is exercised
+        model = TD3("CnnPolicy", env, buffer_size=1_200, learning_starts=5_000, batch_size=16,
+                    optimize_memory_usage=True,
+                    replay_buffer_kwargs={"handle_timeout_termination": False}, verbose=0)
+        model.learn(total_timesteps=1_000)
+        env.close()
+    assert model.num_timesteps == 1_000 and model.replay_buffer.size() == 1_000
+    assert [f"{w.category.__name__}: {w.message}" for w in caught] == []
