@@ -157,11 +157,18 @@ def model_card(cfg: TrainConfig, meta: dict[str, Any], ckpt: Path, obs_shape: tu
         action_lines = ["`Box([-1, 0, 0], [1, 1, 1])` float32: steer (−1 full left … 1 full "
                         "right), accel (0..1), brake (0..1) — Race-v0's action."]
     title = f"`{graph.name}`" if graph else f"`--checkpoint {name}`"
-    lines = [front_matter(cfg, name, evaluations),
-             f"# pixeldrive {cfg.algorithm} policy ({title})", "",
+    # a policy made for a game states what it drives; its config is the sim checkpoint it
+    # started from
+    game = next((ev["game"] for _, ev in evaluations if ev.get("game")), None)
+    intro = (f"A {cfg.algorithm.upper()} driving policy of pixeldrive for {game}, from pixels "
+             f"alone. Its network and config come from the sim checkpoint it started from "
+             f"(`pixeldrive/Race-v0`, {e.difficulty} tracks {e.track_seeds}, {trained}); how it "
+             "was made for the game:" if game else
              f"A {cfg.algorithm.upper()} driving policy of pixeldrive, trained on the built-in "
              f"sim (`pixeldrive/Race-v0`, {e.difficulty} tracks {e.track_seeds}) {trained}"
-             + (". It drives from pixels alone." if pixels else ", from the sim's state vector."),
+             + (". It drives from pixels alone." if pixels else ", from the sim's state vector."))
+    lines = [front_matter(cfg, name, evaluations),
+             f"# pixeldrive {cfg.algorithm} policy ({title})", "", intro,
              *[f"\n{ev['policy']}." for _, ev in evaluations if ev.get("policy")],
              "", "## Algorithm", "", ALGORITHMS.get(cfg.algorithm, cfg.algorithm), "",
              f"Network: the Mnih conv encoder at width {cfg.network.width:g} into "
