@@ -273,7 +273,7 @@ def read_truth(path: str | os.PathLike, event: str | None = "tick") -> list[dict
 
 def window_command(args: Sequence[str] = ()) -> list[str]:
     """The argv that runs `pixeldrive window ARGS` with this interpreter."""
-    return [sys.executable, "-m", "pixeldrive.cli", "window", *args]
+    return [sys.executable, "-m", "pixeldrive", "window", *args]
 
 
 def launch_window(args: Sequence[str], title: str, display: str | None = None,

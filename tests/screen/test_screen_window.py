@@ -101,7 +101,7 @@ def test_reset_key_puts_the_car_back_on_the_grid(sim_window, keyboard) -> None:
 
 
 def test_window_list_shows_the_sim_window(sim_window) -> None:
-    out = subprocess.run([sys.executable, "-m", "pixeldrive.cli", "window", "--list"],
+    out = subprocess.run([sys.executable, "-m", "pixeldrive", "window", "--list"],
                          capture_output=True, text=True, timeout=30,
                          env={"DISPLAY": sim_window.display, "PATH": ""})
     assert out.returncode == 0, out.stderr
@@ -131,7 +131,7 @@ def test_window_settings_are_checked() -> None:
 
 
 def test_window_without_display_fails_clearly() -> None:
-    out = subprocess.run([sys.executable, "-m", "pixeldrive.cli", "window", "--max-seconds", "1"],
+    out = subprocess.run([sys.executable, "-m", "pixeldrive", "window", "--max-seconds", "1"],
                          capture_output=True, text=True, timeout=30,
                          env={"DISPLAY": ":9876", "PATH": ""})
     assert out.returncode == 2
