@@ -90,6 +90,16 @@ launch:
     # backs away at up to ~80 km/h; the binary's `auto reverse` switch (absent from the stock
     # file) set to no keeps it standing (measured on g-track-1).
     - {file: .torcs/drivers/human/preferences.xml, section: Preferences/Drivers/1, attribute: auto reverse, value: "no"}
+    # Keyboard steering: while a key is held the human driver ramps its steer by
+    # dt / `steer sensitivity` per physics step (the binary stores the inverse of the file's
+    # value) and drops it to 0 on release. The stock 0.8 (from the "mouse" section, driver 1's
+    # default control) ramps 1.25/s, so a 30 ms press per 0.1 s period barely steers; 0.01
+    # reaches full lock within one 20 ms step, making the keys bang-bang and the duty cycle an
+    # average steer. `steer speed sensitivity` (divided by 100) 0: no fading with speed.
+    # Measured on g-track-1 at ~58 km/h, steer 0.3 for 1 s (horizon band shift, 640 px wide):
+    # stock 8.8 px (13 px drift while steering 0), 0.01: 86 px (15 px drift); 100: 6.4 px.
+    - {file: .torcs/drivers/human/preferences.xml, section: Preferences/Drivers/1, attribute: steer sensitivity, value: "0.01", kind: num}
+    - {file: .torcs/drivers/human/preferences.xml, section: Preferences/Drivers/1, attribute: steer speed sensitivity, value: "0", kind: num}
   # splash → Race → Quick Race → New Race
   start_keys:
     - {key: Return, hold: 0.05, after: 2.0}
@@ -119,8 +129,14 @@ road_follower:
   kp: 1.2
   kh: 1.5
   kd: 0.5
-  max_speed: 100
+  # with the bang-bang keys (launch.edits) these gains hold the lane on g-track-1; 120 km/h
+  # with the bend slow-down from a far/near gap of 0.3 drove 2 laps in 200 s once (mean 88
+  # km/h, ~1:32 a lap) and once 1 lap (1:32.9) before hitting the pit-straight wall; 100 km/h
+  # with bend_slow 0.5 drove 1 lap in ~1:47, 120 with 0.5 crashed in the first bend after the
+  # line. It still strays into the pit lane at times.
+  max_speed: 120
   min_speed: 50
+  bend_slow: 0.3
 
 start_hint: start TORCS on this display (`torcs &`) and begin a race (Race > Quick Race > New
   Race), or run with --headless to have it started; see docs/screen.md
