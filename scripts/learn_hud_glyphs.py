@@ -1,12 +1,12 @@
 """Build a game's HUD glyph sets from labelled crops.
 
     python scripts/learn_hud_glyphs.py [--game torcs] [--data tests/data/torcs_hud]
-        [--train-track a-speedway]
+        [--train-tracks a-speedway,g-track-1/bumper-a]
 
 The data folder holds `crops.npz` (one array of RGB crops per HUD field, named after the field)
 and `labels.json` (per field the text each crop shows, and `<field>_track`: where it was
-recorded). Glyphs are learned from the crops of `--train-track` only, so the crops of the other
-tracks stay held out for tests/reward/test_hud.py. Each set is written where the profile's
+recorded). Glyphs are learned from the crops of `--train-tracks` only, so the crops of the other
+recordings stay held out for tests/reward/test_hud.py. Each set is written where the profile's
 `hud.<field>.glyphs` points.
 """
 
@@ -26,7 +26,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--game", default="torcs")
     parser.add_argument("--data", default="tests/data/torcs_hud")
-    parser.add_argument("--train-track", default="a-speedway")
+    parser.add_argument("--train-tracks", default="a-speedway,g-track-1/bumper-a",
+                        help="the recordings (labels.json's <field>_track) to learn from")
     args = parser.parse_args()
     profile = load_profile(args.game)
     data = np.load(Path(args.data) / "crops.npz")
@@ -34,7 +35,7 @@ def main() -> None:
     for name, cfg in profile.hud.items():
         hud = HudField((0, 0, cfg.region[2], cfg.region[3]), tuple(cfg.ink), cfg.tolerance)
         crops, texts, tracks = data[name], labels[name], labels[f"{name}_track"]
-        train = [i for i, t in enumerate(tracks) if t == args.train_track]
+        train = [i for i, t in enumerate(tracks) if t in args.train_tracks.split(",")]
         glyphs = learn_glyphs([crops[i] for i in train], [texts[i] for i in train], hud)
         out = Path(cfg.glyphs) if Path(cfg.glyphs).is_absolute() else games_dir() / cfg.glyphs
         out.parent.mkdir(parents=True, exist_ok=True)

@@ -12,7 +12,8 @@ from pixeldrive.games import load_profile
 from pixeldrive.reward.hud import HudField, HudReader, learn_glyphs, read_text, segment
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "torcs_hud"
-TRAIN_TRACK = "a-speedway"  # the shipped glyph sets were learned from these crops only
+# the shipped glyph sets were learned from these recordings' crops only
+TRAIN_TRACKS = ("a-speedway", "g-track-1/bumper-a")
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +27,7 @@ def test_held_out_readouts_are_read_right(data: tuple, name: str) -> None:
     crops, labels = data
     reader = HudReader.from_profile(load_profile("torcs"), [name])
     field = reader.fields[name]
-    held = [i for i, t in enumerate(labels[f"{name}_track"]) if t != TRAIN_TRACK]
+    held = [i for i, t in enumerate(labels[f"{name}_track"]) if t not in TRAIN_TRACKS]
     assert len(held) >= (300 if name == "speed" else 60)
     right = 0
     for i in held:
