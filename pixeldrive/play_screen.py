@@ -18,6 +18,7 @@ from typing import Any, Literal, get_args
 
 import numpy as np
 
+from .episodes import EpisodeStats, Step, run_episode
 from .games import GameProfile, load_profile
 
 Policy = Literal["checkpoint", "random", "full-throttle", "road-follower",
@@ -284,6 +285,31 @@ class HudStats:
         }
 
 
+class _EpisodeWatch:
+    """What a screen episode is followed by besides `EpisodeStats`: the HUD's figures, each
+    step's loop time, and a status line every `_STATUS_EVERY` seconds."""
+
+    def __init__(self, episode: int, log: Callable[[str], Any]) -> None:
+        self.episode, self.log = episode, log
+        self.hud = HudStats()
+        self.loops: list[float] = []
+        self.last_status = time.monotonic()
+
+    def __call__(self, step: Step, stats: EpisodeStats) -> None:
+        info = step.info
+        self.hud.add(info, info["frame_time"])
+        self.loops.append(info["loop_ms"])
+        now = time.monotonic()
+        if now - self.last_status >= _STATUS_EVERY:
+            self.last_status = now
+            loops, hz = self.loops, info["achieved_hz"]
+            self.log(f"  episode {self.episode} step {stats.steps}: {hz or 0:.1f} fps (target "
+                     f"{info['target_hz']:g}), loop p50 {np.percentile(loops, 50):.1f} ms "
+                     f"p99 {np.percentile(loops, 99):.1f} ms, capture "
+                     f"{info['capture_ms']:.1f} ms, overruns {info['overruns']}, "
+                     f"return {stats.total_reward:.1f}")
+
+
 def _run(env: Any, screen: Any, act: Callable[[np.ndarray], Any], episodes: int,
          log: Callable[[str], Any], on_episode: Callable[[EpisodeReport], Any] | None
          ) -> list[EpisodeReport]:
@@ -292,31 +318,13 @@ def _run(env: Any, screen: Any, act: Callable[[np.ndarray], Any], episodes: int,
     try:
         while episodes == 0 or episode < episodes:
             episode += 1
-            obs, info = env.reset()
-            start = last_status = time.monotonic()
-            loops: list[float] = []
-            total, steps, done = 0.0, 0, False
-            hud = HudStats()
-            while not done:
-                obs, reward, terminated, truncated, info = env.step(act(obs))
-                hud.add(info, info["frame_time"])
-                total += float(reward)
-                steps += 1
-                loops.append(info["loop_ms"])
-                done = terminated or truncated
-                now = time.monotonic()
-                if now - last_status >= _STATUS_EVERY:
-                    last_status = now
-                    hz = info["achieved_hz"]
-                    log(f"  episode {episode} step {steps}: {hz or 0:.1f} fps (target "
-                        f"{info['target_hz']:g}), loop p50 {np.percentile(loops, 50):.1f} ms "
-                        f"p99 {np.percentile(loops, 99):.1f} ms, capture "
-                        f"{info['capture_ms']:.1f} ms, overruns {info['overruns']}, "
-                        f"return {total:.1f}")
+            watch = _EpisodeWatch(episode, log)
+            stats = run_episode(env, act, episode=episode, on_step=watch, timed=True)
+            info, steps, total = stats.info, stats.steps, stats.total_reward
             report = EpisodeReport(
-                episode, steps, time.monotonic() - start, total, info["achieved_hz"],
-                float(np.percentile(loops, 50)), float(np.percentile(loops, 99)),
-                info["overruns"], info["termination"], **hud.fields())
+                episode, steps, float(stats.seconds or 0.0), total, info["achieved_hz"],
+                float(np.percentile(watch.loops, 50)), float(np.percentile(watch.loops, 99)),
+                info["overruns"], info["termination"], **watch.hud.fields())
             reports.append(report)
             if on_episode is not None:
                 on_episode(report)
