@@ -334,12 +334,13 @@ def _profile_data(path: Path, seen: tuple[Path, ...] = ()) -> Any:
         raise ConfigError(str(path), "extends", "must name a shipped profile or a YAML file")
     base_path = _profile_path(base_name if not base_name.endswith((".yaml", ".yml"))
                               else path.parent / base_name)
+    seen = (*seen, path.resolve())
     if base_path.resolve() in seen:
         raise ConfigError(str(path), "extends", f"{base_name!r} extends itself in the end")
-    return _merged(_profile_data(base_path, (*seen, path.resolve())), data)
+    return _merged(_profile_data(base_path, seen), data)
 
 
 def load_profile(name_or_path: str | Path) -> GameProfile:
     """A shipped profile by name (`pixeldrive`, `torcs`) or a YAML file by path."""
     path = _profile_path(name_or_path)
-    return validate_profile(_profile_data(path, (path.resolve(),)), str(path))
+    return validate_profile(_profile_data(path), str(path))
