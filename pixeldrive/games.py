@@ -87,6 +87,10 @@ class RewardConfig(_Strict):
     value: float = 0.0  # constant: reward of every step
     stuck_steps: int = Field(50, ge=1)  # steps of an (almost) unchanging picture that end it
     stuck_threshold: float = Field(0.5, ge=0.0, le=255.0)  # mean gray change per pixel
+    # where the HUD shows the speed: the episode also ends after `stuck_steps` steps read at or
+    # under this many km/h (a car pinned against a wall still shows a moving picture: smoke,
+    # mirror, dashboard); None: the picture alone decides
+    stuck_speed: float | None = Field(None, ge=0.0)
     offroad_grace: int = Field(0, ge=0)  # estimator: steps off the road before it ends
     offroad_penalty: float = Field(20.0, ge=0.0)  # estimator: reward of that last step, negated
     options: dict[str, Any] = Field(default_factory=dict)  # RewardEstimator keyword arguments

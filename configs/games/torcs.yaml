@@ -34,6 +34,7 @@ reward:
   value: 0.0
   stuck_steps: 50
   stuck_threshold: 1.0
+  stuck_speed: 3   # km/h on the HUD: a car against a wall, wheels spinning, still shows a moving picture
 
 launch:
   requires: [/usr/lib/x86_64-linux-gnu/torcs/torcs-bin, /usr/share/games/torcs]

@@ -97,10 +97,11 @@ class ScreenEnv(gym.Env):
         self._frame: Any = None
         self._t_end: float | None = None
         self._stamps: deque[float] = deque(maxlen=_RATE_WINDOW)
-        self._steps = self._overruns = 0
+        self._steps = self._overruns = self._slow_steps = 0
         self._return = self._capture_ms = 0.0
         self._window_lost = False
         self._hud: HudReader | None = None
+        self._hud_frame: Any = None
         self.last_hud: dict[str, int | None] = {}  # the HUD readings of the last frame
         if p.hud:
             from pixeldrive.reward.hud import HudReader
@@ -174,7 +175,7 @@ class ScreenEnv(gym.Env):
             time.sleep(self.profile.reset.settle + self.profile.reset.countdown)
         if hasattr(self._reward, "reset"):
             self._reward.reset()
-        self._steps = self._overruns = 0
+        self._steps = self._overruns = self._slow_steps = 0
         self._stamps.clear()
         self._return = 0.0
         frame = self._grab()
@@ -221,6 +222,8 @@ class ScreenEnv(gym.Env):
         if not isinstance(signal, RewardSignal):
             signal = RewardSignal(float(signal))
         terminated, reason = bool(signal.terminated), signal.reason
+        if not terminated and self._hud_stuck(frame):
+            terminated, reason = True, "stuck"
         truncated = not terminated and self.max_steps is not None and self._steps >= self.max_steps
         if truncated:
             reason = "time_limit"
@@ -308,8 +311,21 @@ class ScreenEnv(gym.Env):
             "hud": self._read_hud(frame),
         }
 
+    def _hud_stuck(self, frame: Any) -> bool:
+        """Whether the HUD's speed has read at most the profile's `stuck_speed` for
+        `stuck_steps` steps in a row (unread frames neither count nor break the run)."""
+        limit = self.profile.reward.stuck_speed
+        if limit is None or self._hud is None:
+            return False
+        speed = self._read_hud(frame).get("speed")
+        if speed is not None:
+            self._slow_steps = self._slow_steps + 1 if speed <= limit else 0
+        return self._slow_steps >= self.profile.reward.stuck_steps
+
     def _read_hud(self, frame: Any) -> dict[str, int | None]:
-        self.last_hud = self._hud.read(frame.image) if self._hud is not None else {}
+        if frame is not self._hud_frame:  # once per frame: the stuck rule and info share it
+            self.last_hud = self._hud.read(frame.image) if self._hud is not None else {}
+            self._hud_frame = frame
         return self.last_hud
 
     @property

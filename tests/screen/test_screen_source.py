@@ -87,3 +87,39 @@ def test_an_env_driven_end_to_end_from_synthetic_frames(profile, monkeypatch) ->
     finally:
         env.close()
     assert not source.closed, "a source the caller passed in stays the caller's"
+
+
+class SpeedFromGray:
+    """A HUD reader whose speed is the frame's gray level / 10 (None at level 50: unread)."""
+
+    def read(self, image: np.ndarray) -> dict[str, int | None]:
+        level = int(image[0, 0, 0]) // 10
+        return {"speed": None if level == 5 else [9, 2, 0, 3, 1, None, 0, 0, 0][level]}
+
+
+def test_a_hud_speed_at_or_under_stuck_speed_ends_the_episode(profile, monkeypatch) -> None:
+    from pixeldrive.games import RewardConfig
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    # pixel-change stuck never fires (threshold 0); 3 slow readings in a row end it
+    slow = profile.model_copy(update={"reward": RewardConfig(stuck_steps=3, stuck_threshold=0.0,
+                                                            stuck_speed=2)})
+    env = ScreenEnv(slow, source=GrayFrames(count=20), actuator="null", control_hz=50)
+    env._hud = SpeedFromGray()
+    try:
+        env.reset()  # frame 0: 9 km/h
+        # frames 1..7 read 2, 0, 3 (breaks the run), 1, unread (neither), 0, 0 → the third
+        # slow reading in a row comes with frame 7
+        ends = [env.step(ACCEL)[2] for _ in range(7)]
+        assert ends == [False] * 6 + [True]
+        assert env.actuator.last_applied.is_neutral
+    finally:
+        env.close()
+    off = profile.model_copy(update={"reward": RewardConfig(stuck_steps=3, stuck_threshold=0.0)})
+    env = ScreenEnv(off, source=GrayFrames(count=20), actuator="null", control_hz=50)
+    env._hud = SpeedFromGray()
+    try:
+        env.reset()
+        assert not any(env.step(ACCEL)[2] for _ in range(8)), "no stuck_speed: speed is ignored"
+    finally:
+        env.close()
