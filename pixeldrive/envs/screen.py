@@ -86,7 +86,6 @@ class ScreenEnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.period)}
         self.observation_space = spaces.Box(0, 255, (stack, size, size), np.uint8)
         self.action_space = spaces.Box(ACTION_LOW, ACTION_HIGH, dtype=np.float32)
-        self._reward = reward if reward is not None else make_reward_source(p.reward)
         self._stacker = FrameStacker(stack, size, size)
         self.capture: FrameSource | None = source
         self._owns_capture = source is None
@@ -107,6 +106,7 @@ class ScreenEnv(gym.Env):
             from pixeldrive.reward.hud import HudReader
 
             self._hud = HudReader.from_profile(p)
+        self._reward = reward if reward is not None else make_reward_source(p.reward, self._hud)
         self.title = title if title is not None else p.window
         try:
             # A given source may need no display at all (a video file, synthetic frames).

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -108,8 +109,9 @@ class RewardEstimator:
             (rad, half widths; widening with the frames since the last fit) from the state
             carried by the measured motion is taken only after `gate_frames` such fits in a
             row; after `gate_age` frames without a fit, any confident fit is taken.
-        speedometer: a HUD speed read-out to take the speed from whenever it reads (its
-            region is masked out of the ground).
+        speedometer: a HUD speed read-out to take the speed from whenever it reads: a
+            `SpeedometerReader` (its region is masked out of the ground) or anything with
+            `read(frame) -> m/s | None`, such as a profile's glyph reader (`HudSpeed`).
         surface: a `SurfaceDetector` (or its arguments): off the road is then what it says
             of each RGB frame instead of |track_pos| > 1.
     """
@@ -138,7 +140,7 @@ class RewardEstimator:
         gate_offset: float = 0.2,
         gate_frames: int = 3,
         gate_age: int = 10,
-        speedometer: SpeedometerReader | None = None,
+        speedometer: SpeedometerReader | Any | None = None,
         surface: SurfaceDetector | None = None,
     ) -> None:
         camera, mask, road = _camera(camera), _plain(ViewMask, mask), _plain(RoadModel, road)
@@ -172,7 +174,7 @@ class RewardEstimator:
         self.mask = mask or ViewMask()
         self.speedometer = speedometer
         self.surface = surface
-        if speedometer is not None:
+        if getattr(speedometer, "region", None) is not None:
             self.mask = dataclasses.replace(self.mask,
                                             rects=self.mask.rects + (speedometer.region,))
         self.road = road or RoadModel()

@@ -203,3 +203,20 @@ class HudReader:
                                  f"with scripts/learn_hud_glyphs.py")
             glyphs[name] = GlyphSet.load(path)
         return cls(fields, glyphs)
+
+
+@dataclass(frozen=True)
+class HudSpeed:
+    """A `HudReader`'s speed field as a `RewardEstimator` speedometer: m/s, None when unread.
+
+    The game's own read-out is the truest speed a picture holds; where it reads, the estimator
+    takes it instead of the ground's motion."""
+
+    reader: HudReader
+    to_m_s: float = 1 / 3.6  # m/s per unit shown (km/h)
+    region: None = None  # the field is cut from the full frame, not masked out of the ground
+
+    def read(self, frame: np.ndarray) -> float | None:
+        value = self.reader.read_field("speed", frame)
+        return None if value is None else value * self.to_m_s
+

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..envs.preprocess import preprocess_frame
 from .estimator import RewardEstimator
+from .hud import HudReader, HudSpeed
 from .surface import SurfaceDetector
 
 if TYPE_CHECKING:
@@ -90,9 +91,14 @@ class EstimatorRewardSource:
     """`RewardEstimator` as a reward source: its reward, and episode ends for off-road (after
     the profile's grace, with its penalty) and stuck."""
 
-    def __init__(self, cfg: RewardConfig) -> None:
+    def __init__(self, cfg: RewardConfig, hud: HudReader | None = None) -> None:
         self.cfg = cfg
-        extra = {} if cfg.surface is None else {"surface": SurfaceDetector(**cfg.surface)}
+        extra: dict[str, Any] = {}
+        if cfg.surface is not None:
+            extra["surface"] = SurfaceDetector(**cfg.surface)
+        if hud is not None and "speed" in hud.fields and "speedometer" not in cfg.options:
+            # the profile's HUD speed read-out, where it has one, is the speed
+            extra["speedometer"] = HudSpeed(hud)
         self.estimator = RewardEstimator(**cfg.options, **extra)
         self._offroad = 0
 
@@ -112,9 +118,10 @@ class EstimatorRewardSource:
         return RewardSignal(float(est.reward), False, None, info)
 
 
-def make_reward_source(cfg: RewardConfig) -> RewardSource:
-    """The reward source a profile's `reward` section names."""
+def make_reward_source(cfg: RewardConfig, hud: HudReader | None = None) -> RewardSource:
+    """The reward source a profile's `reward` section names; `hud`, the profile's HUD reader,
+    gives the estimator its speed."""
     if cfg.source == "estimator":
-        return EstimatorRewardSource(cfg)
+        return EstimatorRewardSource(cfg, hud)
     surface = SurfaceDetector(**cfg.surface) if cfg.surface is not None else None
     return ConstantRewardSource(cfg.value, cfg.stuck_steps, cfg.stuck_threshold, surface)

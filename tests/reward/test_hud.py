@@ -66,3 +66,26 @@ def test_segments_split_touching_columns_into_glyphs_and_blank_reads_none(data: 
 def test_unknown_field_is_named() -> None:
     with pytest.raises(ValueError, match="no HUD field rpm"):
         HudReader.from_profile(load_profile("torcs"), ["rpm"])
+
+
+def test_the_estimator_takes_its_speed_from_the_profiles_hud(data: tuple) -> None:
+    from pixeldrive.games import RewardConfig
+    from pixeldrive.reward.sources import make_reward_source
+
+    crops, labels = data
+    reader = HudReader.from_profile(load_profile("torcs"))
+    i = next(k for k, t in enumerate(labels["speed"]) if int(t) > 100)
+    frame = np.zeros((480, 640, 3), np.uint8)
+    x, y, w, h = reader.fields["speed"].region
+    frame[y:y + h, x:x + w] = crops["speed"][i]
+    cfg = RewardConfig(source="estimator")
+    source = make_reward_source(cfg, hud=reader)
+    source.reset()
+    source(frame)
+    info = source(frame).info
+    # a still picture moves nothing: only the read-out can say it goes this fast
+    assert info["speed"] == pytest.approx(int(labels["speed"][i]) / 3.6)
+    blank = make_reward_source(cfg)
+    blank.reset()
+    blank(frame)
+    assert blank(frame).info["speed"] < 1.0, "without the HUD: the picture's motion"
