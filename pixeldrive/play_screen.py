@@ -124,8 +124,66 @@ def game_session(profile: GameProfile, headless: bool, title: str,
             stop_process(proc)
 
 
-def _make_policy(kind: str, env: Any, agent: Any, seed: int = 0
-                 ) -> Callable[[np.ndarray], Any]:
+@dataclass(frozen=True)
+class ScreenAgent:
+    """A checkpoint that drives from the screen, with the frames and actions it expects."""
+
+    cfg: Any  # its TrainConfig
+    agent: Any
+    path: Any
+
+    @property
+    def size(self) -> int:
+        return int(self.cfg.env.size)
+
+    @property
+    def stack(self) -> int:
+        return int(self.cfg.env.stack)
+
+    @property
+    def discrete(self) -> Any:
+        """The discretization of a DQN-family agent, None for a continuous one."""
+        return self.cfg.env.discrete if self.cfg.discrete else None
+
+
+def load_screen_agent(checkpoint: str, device: str = "cpu", torch_threads: int | None = 1
+                      ) -> ScreenAgent:
+    """A checkpoint's agent, refused unless it sees pixels (the screen has no state vector)."""
+    import torch
+
+    from .saved import load_agent
+
+    if torch_threads:
+        torch.set_num_threads(torch_threads)
+    cfg, agent, path = load_agent(checkpoint, device)
+    if cfg.env.obs_type != "pixels":
+        raise ValueError(f"checkpoint {path} observes the sim's state vector; only a pixel "
+                         f"agent can drive from the screen")
+    return ScreenAgent(cfg, agent, path)
+
+
+def open_screen_env(profile: GameProfile, options: ScreenPlayOptions, display: str | None,
+                    agent: ScreenAgent | None, *, actuator: Any = None, source: Any = None,
+                    render_mode: str | None = None) -> tuple[Any, Any]:
+    """(the ScreenEnv, the env a policy acts on): frames sized for `agent` (128, stack 4
+    without one), a discrete agent's grid over the controls; `source` a FrameSource to read
+    instead of the game window."""
+    from .envs.screen import ScreenEnv
+    from .envs.wrappers import DiscretizeControls
+
+    size, stack = (agent.size, agent.stack) if agent is not None else (128, 4)
+    screen = ScreenEnv(profile, title=options.title, display=display,
+                       actuator=actuator or options.actuator, source=source,
+                       control_hz=options.control_hz, max_steps=options.max_steps, size=size,
+                       stack=stack, render_mode=render_mode)
+    d = agent.discrete if agent is not None else None
+    env = screen if d is None else DiscretizeControls(screen, d.steer, d.accel, d.brake)
+    return screen, env
+
+
+def make_policy(kind: str, env: Any, agent: Any, seed: int = 0
+                ) -> Callable[[np.ndarray], Any]:
+    """The action function of a `Policy` on the screen env `env` (wrapped or not)."""
     if kind == "checkpoint":
         return agent.greedy()
     if kind == "random":
@@ -189,34 +247,15 @@ def play_screen(options: ScreenPlayOptions, log: Callable[[str], Any] = print,
             raise ValueError("--policy keyboard-passthrough needs you at the keyboard of the "
                              "game's display; it cannot run --headless")
         actuator = "null"
-    size, stack, agent, discrete = 128, 4, None, None
+    loaded = None
     if kind == "checkpoint":
-        import torch
-
-        from .saved import load_agent
-
-        if o.torch_threads:
-            torch.set_num_threads(o.torch_threads)
-        cfg, agent, path = load_agent(str(checkpoint), o.device)
-        if cfg.env.obs_type != "pixels":
-            raise ValueError(f"checkpoint {path} observes the sim's state vector; only a pixel "
-                             f"agent can drive from the screen")
-        size, stack = cfg.env.size, cfg.env.stack
-        discrete = cfg.env.discrete if cfg.discrete else None
-        log(f"agent: {cfg.algorithm} from {path}")
+        loaded = load_screen_agent(str(checkpoint), o.device, o.torch_threads)
+        log(f"agent: {loaded.cfg.algorithm} from {loaded.path}")
     window_title = o.title or profile.window
     with game_session(profile, headless, window_title or "", track_seed, o.track) as display:
-        from .envs.screen import ScreenEnv
-        from .envs.wrappers import DiscretizeControls
-
-        screen = ScreenEnv(profile, title=o.title, display=display, actuator=actuator,
-                           control_hz=o.control_hz, max_steps=o.max_steps, size=size,
-                           stack=stack)
-        env: Any = screen
-        if discrete is not None:
-            env = DiscretizeControls(screen, discrete.steer, discrete.accel, discrete.brake)
+        screen, env = open_screen_env(profile, o, display, loaded, actuator=actuator)
         try:
-            act = _make_policy(kind, env, agent)
+            act = make_policy(kind, env, loaded and loaded.agent)
             log(f"driving {profile.name} ({screen.capture!r}) with {kind} through "
                 f"{screen.actuator!r} at {1 / screen.period:g} Hz; Ctrl-C stops")
             if kind == "keyboard-passthrough":

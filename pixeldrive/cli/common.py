@@ -6,7 +6,7 @@ import argparse
 import contextlib
 import time
 from collections.abc import Callable, Iterator
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from rich.console import Console
 
@@ -18,6 +18,41 @@ console = Console(stderr=True, soft_wrap=True, highlight=False)
 
 DIFFICULTY_HELP = "generated tracks: easy (no hairpins), normal (two or more) or hard (four or more)"
 CAMERA_HELP = "chase (behind the car), driver (cockpit) or topdown"
+SCREEN_HELP = ("drive a game on the screen; its profile (configs/games/NAME.yaml) says which "
+               "window to capture, which keys or gamepad to use and how to restart a race")
+
+
+def add_screen_arguments(group: argparse._ArgumentGroup) -> dict[str, Any]:
+    """The options that say which game on the screen and how it is started and driven
+    (`play` and `record` take them); returns their defaults by destination."""
+    from pixeldrive.actuation import PROFILE_ACTUATORS
+
+    actions = [
+        group.add_argument("--game", default="pixeldrive",
+                           help="a shipped profile (pixeldrive, torcs, torcs-chase) or a "
+                           "profile YAML file"),
+        group.add_argument("--headless", action="store_true",
+                           help="run on a private virtual display (Xvfb) and start the game "
+                           "there when its profile can (the built-in window can)"),
+        group.add_argument("--actuator", choices=PROFILE_ACTUATORS, default=None,
+                           help="override the profile's actuator (xtest keyboard, uinput/vjoy/"
+                           "vgamepad virtual pads, null sends nothing)"),
+        group.add_argument("--track", help="the track a --headless game races on (one it "
+                           "ships, e.g. g-track-1 for torcs; default: the profile's)"),
+        group.add_argument("--title", help="capture this window title instead of the "
+                           "profile's"),
+        group.add_argument("--hz", type=float, help="control rate instead of the profile's "
+                           "control_hz"),
+    ]
+    return {a.dest: a.default for a in actions}
+
+
+def screen_session(args: argparse.Namespace, **fields: Any) -> Any:
+    """The `ScreenPlayOptions` of `add_screen_arguments`' options, with `fields` besides."""
+    from ..play_screen import ScreenPlayOptions  # the screen's modules load only when used
+
+    return ScreenPlayOptions(args.game, headless=args.headless, actuator=args.actuator,
+                             control_hz=args.hz, title=args.title, track=args.track, **fields)
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):

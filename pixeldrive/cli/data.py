@@ -1,4 +1,4 @@
-"""`pixeldrive record`, `pixeldrive replay`, `pixeldrive dataset info|verify|import`."""
+"""`pixeldrive replay`, `pixeldrive dataset info|verify|import|export`."""
 
 from __future__ import annotations
 
@@ -9,18 +9,7 @@ import math
 import numpy as np
 from rich.markup import escape
 
-from ..sim import CAMERAS, DIFFICULTIES
-from .common import (
-    CAMERA_HELP,
-    DIFFICULTY_HELP,
-    HelpFormatter,
-    console,
-    ctrl_c_at_step_boundary,
-    human_size,
-    progress_bar,
-    set_threads,
-    threads_arg,
-)
+from .common import HelpFormatter, console, human_size, progress_bar
 from .dataset_io import run_export, run_import
 
 DATASET_HELP = ("a dataset folder: manifest.json plus episodes/episode_NNNNNN.h5, one HDF5 file "
@@ -29,53 +18,6 @@ DATASET_HELP = ("a dataset folder: manifest.json plus episodes/episode_NNNNNN.h5
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     fmt = HelpFormatter
-    r = sub.add_parser(
-        "record", help="record driving sessions into a frame dataset",
-        description="Drive episodes and write every one into a dataset as it ends: the "
-        "128×128 gray frames (each stored once), the actions, rewards, flags, timestamps and "
-        "the sim's ground truth. An episode is written under a temporary name and renamed "
-        "when complete, so Ctrl-C or a crash loses at most the episode in progress. An "
-        "existing dataset is appended to; --force replaces it.", formatter_class=fmt)
-    r.add_argument("--source", choices=("sim",), default="sim",
-                   help="where the frames come from: the built-in sim (the screen comes "
-                   "with Screen-v0)")
-    r.add_argument("--controller", choices=("expert", "random", "zero", "agent"),
-                   default="expert",
-                   help="who drives: expert = the scripted pure-pursuit driver (ground truth), "
-                   "agent = a trained agent's greedy policy (needs --checkpoint)")
-    r.add_argument("--checkpoint", metavar="PATH|pretrained", default=None,
-                   help="with --controller agent: a run folder, a checkpoint, or 'pretrained'; "
-                   "the camera, frame size and stack come from its config")
-    r.add_argument("--episodes", type=int, default=1, help="episodes to record")
-    r.add_argument("--threads", type=threads_arg, default=None, metavar="N",
-                   help="with --controller agent: torch CPU threads (default: torch's; 1 "
-                   "beside other runs)")
-    r.add_argument("--out", required=True, metavar="DIR", help="dataset folder (created, or "
-                   "appended to)")
-    r.add_argument("--force", action="store_true", help="replace an existing dataset in --out")
-    r.add_argument("--track-seed", type=_tracks, default=0, metavar="SEED[,SEED...]",
-                   help="track seed or named track (circle, oval, classic); several (0-49, "
-                   "1,5,9) are drawn from at every reset")
-    r.add_argument("--difficulty", choices=DIFFICULTIES, default="normal",
-                   help=DIFFICULTY_HELP)
-    r.add_argument("--camera", choices=CAMERAS, default="chase",
-                   help=CAMERA_HELP)
-    r.add_argument("--laps", type=int, default=1, help="laps per episode")
-    r.add_argument("--max-steps", type=int, default=3000, help="env steps before truncation")
-    r.add_argument("--seed", type=int, default=0, help="reset seed of the first episode; "
-                   "episode k uses seed + k")
-    r.add_argument("--label", choices=("expert",), default=None,
-                   help="store the expert's controls instead of the driver's while the "
-                   "--controller drives: with an agent, the corrections DAgger learns from "
-                   "(append them to the expert dataset the agent was trained on)")
-    r.add_argument("--disturb", type=_sigmas, default=None, metavar="S[,A,B]",
-                   help="add drifting noise of this standard deviation to the executed steer "
-                   "(and accel, brake) while the dataset keeps the controller's commands: "
-                   "expert data that shows recoveries, for behaviour cloning (e.g. 0.3)")
-    r.add_argument("--raw", action="store_true", help="also store the 480×360 colour view of "
-                   "every frame (about 20× the space of the gray frames)")
-    r.set_defaults(func=run_record)
-
     p = sub.add_parser(
         "replay", help="play a dataset back and print per-episode stats",
         description="Play the episodes of a dataset back through DatasetReplayEnv (the same "
@@ -146,124 +88,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     d.set_defaults(func=lambda args: d.print_help() or 2)
 
 
-def _tracks(value: str) -> int | str | list[int | str]:
-    from ..sim.seeds import parse_seed_list
-
-    try:
-        parts = parse_seed_list(value)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    if not parts:
-        raise argparse.ArgumentTypeError("give a track seed or name")
-    return parts[0] if len(parts) == 1 else parts
-
-
-def _sigmas(value: str) -> tuple[float, float, float]:
-    try:
-        parts = [float(v) for v in value.split(",")]
-    except ValueError:
-        parts = []
-    if len(parts) not in (1, 3) or any(not (0.0 <= p < 10.0) for p in parts):
-        raise argparse.ArgumentTypeError(f"{value!r}: give one steer deviation (0.3) or three "
-                                         "for steer, accel, brake (0.3,0.1,0), each ≥ 0")
-    return (parts[0], 0.0, 0.0) if len(parts) == 1 else (parts[0], parts[1], parts[2])
-
-
 def _positions(value: str) -> list[int]:
     try:
         return [int(v) for v in value.split(",") if v.strip()]
     except ValueError:
         raise argparse.ArgumentTypeError(f"{value!r}: give episode positions like 0,2,5") from None
-
-
-def _labeller(args: argparse.Namespace, env, agent_cfg):
-    """The controller whose answers are stored (--label), as an action of `env`, or None."""
-    if args.label is None:
-        return None
-    from ..controllers import sim_controller
-
-    expert = sim_controller(args.label, env, args.seed)
-    if agent_cfg is not None and agent_cfg.discrete:
-        return lambda obs: env.index_of(expert(obs))  # the nearest discrete action
-    return expert
-
-
-def run_record(args: argparse.Namespace) -> int:
-    import gymnasium as gym
-
-    import pixeldrive  # noqa: F401  (registers Race-v0)
-
-    from ..controllers import sim_controller
-    from ..data import record, writer_for_env
-
-    if args.episodes < 1:
-        raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
-    if (args.controller == "agent") != (args.checkpoint is not None):
-        raise ValueError("--controller agent needs --checkpoint PATH, and --checkpoint is used "
-                         "only with --controller agent")
-    view = {"camera": args.camera}
-    agent_cfg = agent = None
-    if args.checkpoint is not None:
-        from ..saved import load_agent
-
-        set_threads(args.threads)
-        agent_cfg, agent, ckpt = load_agent(args.checkpoint)
-        if agent_cfg.env.source != "sim" or agent_cfg.env.obs_type != "pixels":
-            raise ValueError(f"{ckpt}: this agent was trained on {agent_cfg.env.source} "
-                             f"{agent_cfg.env.obs_type} observations; recording needs a pixel "
-                             "agent of the sim")
-        e = agent_cfg.env
-        view = {"camera": e.camera, "size": e.size, "stack": e.stack,
-                "action_repeat": e.action_repeat}
-        console.print(f"agent {agent_cfg.algorithm} from {ckpt} (camera {e.camera})")
-    env = gym.make("pixeldrive/Race-v0", track_seed=args.track_seed, difficulty=args.difficulty,
-                   laps=args.laps, max_steps=args.max_steps,
-                   render_mode="rgb_array" if args.raw else None, **view)
-    if args.disturb is not None:
-        from ..envs import ControlDisturbance
-
-        # under any discretization: the noise goes onto the continuous controls
-        env = ControlDisturbance(env, args.disturb, seed=args.seed)
-    if agent_cfg is not None and agent_cfg.discrete:
-        from ..envs import DiscretizeControls
-
-        d = agent_cfg.env.discrete
-        env = DiscretizeControls(env, d.steer, d.accel, d.brake)
-    writer = writer_for_env(
-        args.out, env, source="sim", force=args.force, rewards="torcs",
-        preprocessing={"renderer": "pixeldrive sim camera, gray", "camera": view["camera"],
-                       "raw": "480x360 RGB render" if args.raw else None})
-    with writer, ctrl_c_at_step_boundary() as check_ctrl_c:
-        if writer.existing_episodes:
-            console.print(f"appending to {args.out} ({writer.existing_episodes} episodes there)")
-        bar = progress_bar("record")
-        task = bar.add_task("record", total=args.episodes, status="")
-
-        def step(k: int, steps: int) -> None:
-            check_ctrl_c()
-            if steps % 50 == 0:
-                bar.update(task, status=f"episode {k + 1}: step {steps}")
-
-        def done(s) -> None:
-            bar.advance(task)
-            console.print(f"episode {s.index}: {s.steps} steps  return {s.total_reward:.1f}  "
-                          f"→ {s.path.name}")
-        try:
-            with bar:
-                controller = (sim_controller(args.controller, env, args.seed) if agent is None
-                              else agent.greedy())
-                record(env, controller, args.episodes, label=_labeller(args, env, agent_cfg),
-                       writer=writer, seed=args.seed, raw=args.raw, on_step=step, on_episode=done,
-                       meta={"controller": args.controller, "checkpoint": args.checkpoint,
-                             "label": args.label,
-                             "disturbance": None if args.disturb is None
-                             else list(args.disturb)})
-        except KeyboardInterrupt:
-            console.print(f"[yellow]stopped: {len(writer.written)} finished episode(s) kept in "
-                          f"{args.out}; the one in progress was dropped[/yellow]")
-            raise
-    console.print(f"{len(writer.written)} episode(s) written to {args.out}")
-    return 0
 
 
 def run_replay(args: argparse.Namespace) -> int:

@@ -6,12 +6,20 @@ import argparse
 import json
 from typing import Any
 
-from .common import HelpFormatter, console, device_arg, set_threads, threads_arg, track_arg
+from .common import (
+    SCREEN_HELP,
+    HelpFormatter,
+    add_screen_arguments,
+    console,
+    device_arg,
+    screen_session,
+    set_threads,
+    threads_arg,
+    track_arg,
+)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    from pixeldrive.actuation import PROFILE_ACTUATORS
-
     from ..play_screen import POLICIES
 
     pl = sub.add_parser(
@@ -35,33 +43,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     pl.add_argument("--trust-source", action="store_true", help="trust a checkpoint whose env.source names a Python module (gym:MODULE:ID), "
                    "which building its env imports (see docs/security.md)")
 
-    g = pl.add_argument_group(
-        "screen (--source screen)",
-        "drive a game on the screen; its profile (configs/games/NAME.yaml) says which window "
-        "to capture, which keys or gamepad to use and how to restart a race")
-    g.add_argument("--game", default="pixeldrive",
-                   help="a shipped profile (pixeldrive, torcs, torcs-chase) or a profile YAML "
-                   "file")
+    g = pl.add_argument_group("screen (--source screen)", SCREEN_HELP)
+    add_screen_arguments(g)
     g.add_argument("--policy", choices=POLICIES, default=None,
                    help="checkpoint (default when --checkpoint is given), random (default "
                    "otherwise: checks capture, keys and resets end to end), full-throttle "
                    "(accelerator down, wheel straight: the baseline), road-follower (the "
                    "profile's scripted pixel driver: reads the picture and the HUD speed) or "
                    "keyboard-passthrough (you drive; the loop sends nothing and measures)")
-    g.add_argument("--headless", action="store_true",
-                   help="run on a private virtual display (Xvfb) and start the game there "
-                   "when its profile can (the built-in window can)")
-    g.add_argument("--actuator", choices=PROFILE_ACTUATORS, default=None,
-                   help="override the profile's actuator (xtest keyboard, uinput/vjoy/vgamepad "
-                   "virtual pads, null sends nothing)")
-    g.add_argument("--track", help="the track a --headless game races on (one it ships, e.g. "
-                   "g-track-1 for torcs; default: the profile's)")
     g.add_argument("--json", action="store_true", help="print one JSON object per episode on "
                    "stdout (laps, lap_times, max_speed_kmh, mean_speed_kmh, off_road_steps, "
                    "clean_laps, "
                    "steps, termination, timing); progress stays on stderr")
-    g.add_argument("--title", help="capture this window title instead of the profile's")
-    g.add_argument("--hz", type=float, help="control rate instead of the profile's control_hz")
     g.add_argument("--max-steps", type=int, help="steps per episode instead of the profile's")
     g.add_argument("--threads", "--torch-threads", dest="torch_threads", type=threads_arg, metavar="N",
                    default=1, help="torch CPU threads for the network (sim or screen); 1 keeps "
@@ -108,16 +101,15 @@ def run_play(args: argparse.Namespace) -> int:
 
 def run_play_screen(args: argparse.Namespace) -> int:
     """`play --source screen`; returns 1 when no episode completed (0 asked for none)."""
-    from ..play_screen import ScreenPlayOptions, play_screen
+    from ..play_screen import play_screen
 
     if args.video:
         raise ValueError("--video records the sim's own view; for --source screen record the "
                          "screen itself (e.g. ffmpeg -f x11grab)")
-    options = ScreenPlayOptions(
-        args.game, checkpoint=args.checkpoint, policy=args.policy, headless=args.headless,
-        episodes=args.episodes, actuator=args.actuator, device=args.device,
-        control_hz=args.hz, max_steps=args.max_steps, title=args.title,
-        track_seed=args.track_seed, track=args.track, torch_threads=args.torch_threads)
+    options = screen_session(
+        args, checkpoint=args.checkpoint, policy=args.policy, episodes=args.episodes,
+        device=args.device, max_steps=args.max_steps, track_seed=args.track_seed,
+        torch_threads=args.torch_threads)
 
     def print_json(report: Any) -> None:
         print(json.dumps(report.as_dict(), allow_nan=False), flush=True)

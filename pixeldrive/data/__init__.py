@@ -17,12 +17,12 @@ from .format import (
 )
 from .importer import PRESETS, Column, import_folder, parse_mapping
 from .reader import Dataset, Episode, EpisodeInfo, Step, VerifyReport
-from .record import Controller, record, writer_for_env
+from .record import Controller, RecordingBudget, record, writer_for_env
 from .writer import DatasetWriter, EpisodeSummary
 
 __all__ = [
     "FORMAT", "FORMAT_VERSION", "PRESETS", "RAW_FRAME_BYTES", "Column", "Controller",
     "CorruptEpisodeError", "Dataset", "DatasetError", "DatasetWriter", "Episode", "EpisodeInfo",
-    "EpisodeSummary", "Step", "VerifyReport", "import_folder", "parse_mapping", "record",
-    "stack_indices", "writer_for_env",
+    "EpisodeSummary", "RecordingBudget", "Step", "VerifyReport", "import_folder",
+    "parse_mapping", "record", "stack_indices", "writer_for_env",
 ]

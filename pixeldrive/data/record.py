@@ -11,6 +11,7 @@ way.
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -60,6 +61,50 @@ def writer_for_env(path: str | os.PathLike, env: gym.Env, *, source: str, force:
     return DatasetWriter(path, source=source, frame_shape=shape, stack=stack, force=force,
                          preprocessing=preprocessing, game_profile=game_profile,
                          env_spec=spec_dict(env.spec), discrete=discrete, rewards=rewards)
+
+
+class RecordingBudget(gym.Wrapper):
+    """Ends a recording after `steps` env steps or `seconds` of wall time, all episodes together.
+
+    A real-time source (a game on the screen) has episodes of minutes, so a recording is sized
+    in time rather than in episodes. The step that spends the budget is truncated (`info`
+    "termination" "budget"), so the episode in progress is stored, ending there, and
+    `exhausted` tells `record` to begin no other. The clock starts at the first reset.
+    """
+
+    def __init__(self, env: gym.Env, *, steps: int | None = None, seconds: float | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        super().__init__(env)
+        if steps is None and seconds is None:
+            raise ValueError("a recording budget needs steps or seconds")
+        if (steps is not None and steps < 1) or (seconds is not None and not seconds > 0):
+            raise ValueError(f"a recording budget must be positive, got steps={steps}, "
+                             f"seconds={seconds}")
+        self.steps, self.seconds, self.clock = steps, seconds, clock
+        self.taken = 0
+        self._start: float | None = None
+
+    @property
+    def elapsed(self) -> float:
+        """Seconds since the first reset (0 before it)."""
+        return 0.0 if self._start is None else self.clock() - self._start
+
+    @property
+    def exhausted(self) -> bool:
+        return ((self.steps is not None and self.taken >= self.steps)
+                or (self.seconds is not None and self.elapsed >= self.seconds))
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        if self._start is None:
+            self._start = self.clock()
+        return self.env.reset(**kwargs)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self.taken += 1
+        if self.exhausted and not (terminated or truncated):
+            truncated, info = True, {**info, "termination": "budget"}
+        return obs, reward, terminated, truncated, info
 
 
 class _Frames:
@@ -132,12 +177,16 @@ class _EpisodeRecorder:
             self.on_step(self.episode, step.index)
 
 
-def record(env: gym.Env, controller: Controller, episodes: int, writer: DatasetWriter, *,
+def record(env: gym.Env, controller: Controller, episodes: int | None, writer: DatasetWriter, *,
            seed: int | None = None, raw: bool = False, options: Mapping[str, Any] | None = None,
            meta: Mapping[str, Any] | None = None, label: Controller | None = None,
            on_step: Callable[[int, int], None] | None = None,
-           on_episode: Callable[[EpisodeSummary], None] | None = None) -> list[EpisodeSummary]:
+           on_episode: Callable[[EpisodeSummary], None] | None = None,
+           budget: RecordingBudget | None = None) -> list[EpisodeSummary]:
     """Drives `episodes` episodes and writes each into `writer` as it ends.
+
+    With `budget` (a `RecordingBudget` among `env`'s wrappers), recording also stops once it
+    is spent, the episode it cut short stored; `episodes` None then records until it is.
 
     Episode ``k`` is reset with ``seed + k`` when a seed is given. With `raw`, `env.render()`
     (render_mode "rgb_array") is stored beside every frame. A controller with a ``reset()``
@@ -151,7 +200,9 @@ def record(env: gym.Env, controller: Controller, episodes: int, writer: DatasetW
     agent reaches is kept, the corrections DAgger aggregates into the demonstrations. `label`
     is called before the step, so a scripted driver reading the sim sees the same state.
     """
-    if episodes < 1:
+    if episodes is None and budget is None:
+        raise ValueError("record needs a number of episodes or a budget")
+    if episodes is not None and episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     if raw and getattr(env, "render_mode", None) != "rgb_array":
         raise ValueError("raw frames need an env made with render_mode='rgb_array'")
@@ -163,7 +214,8 @@ def record(env: gym.Env, controller: Controller, episodes: int, writer: DatasetW
     # per episode too: episodes appended later may come from an env made with other arguments
     meta = {**dict(meta or {}), "env_spec": spec_dict(env.spec)}
     done: list[EpisodeSummary] = []
-    for k in range(episodes):
+    k = 0
+    while (episodes is None or k < episodes) and not (budget is not None and budget.exhausted):
         ep_seed = None if seed is None else seed + k
         episode = _EpisodeRecorder(env, writer, controller, label, table, stack, raw, k,
                                    ep_seed, meta, on_step)
@@ -177,4 +229,5 @@ def record(env: gym.Env, controller: Controller, episodes: int, writer: DatasetW
         done.append(summary)
         if on_episode:
             on_episode(summary)
+        k += 1
     return done

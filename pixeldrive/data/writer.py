@@ -197,6 +197,8 @@ class DatasetWriter:
              (new["frames"]["height"], new["frames"]["width"])),
             ("frame stack", old["frames"]["stack"], new["frames"]["stack"]),
             ("source", old.get("source"), new.get("source")),
+            # another game (or another view of one) is another picture
+            ("game profile", old.get("game_profile"), new.get("game_profile")),
         ):
             if a != b:
                 raise ValueError(f"cannot append: the dataset's {what} is {a}, the new episodes' "

@@ -125,4 +125,4 @@ def test_errors_are_one_line_and_exit_2(tmp_path, capsys):
     assert main(["record", "--out", str(tmp_path / "x"), "--episodes", "0"]) == 2
     assert main(["dataset"]) == 2
     with pytest.raises(SystemExit):
-        main(["record", "--out", str(tmp_path / "y"), "--source", "screen"])
+        main(["record", "--out", str(tmp_path / "y"), "--source", "video"])

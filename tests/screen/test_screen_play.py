@@ -69,7 +69,7 @@ def test_ctrl_c_stops_with_every_key_released(sim_window) -> None:
         import numpy as np
         import pixeldrive.play_screen as ps
         # full throttle, so a key is certainly down when Ctrl-C comes
-        ps._make_policy = lambda *a, **k: (lambda obs: np.array([0.0, 1.0, 0.0], np.float32))
+        ps.make_policy = lambda *a, **k: (lambda obs: np.array([0.0, 1.0, 0.0], np.float32))
         ps.play_screen(ps.ScreenPlayOptions("pixeldrive", title=sys.argv[1], episodes=0,
                                             max_steps=100000))
     """)
@@ -155,17 +155,17 @@ def test_hud_stats_say_nothing_without_a_hud() -> None:
 
 
 def test_full_throttle_policy_holds_the_accelerator_with_the_wheel_straight() -> None:
-    from pixeldrive.play_screen import POLICIES, _make_policy
+    from pixeldrive.play_screen import POLICIES, make_policy
 
     assert "full-throttle" in POLICIES
-    act = _make_policy("full-throttle", env=None, agent=None)
+    act = make_policy("full-throttle", env=None, agent=None)
     for _ in range(3):
         np.testing.assert_array_equal(act(np.zeros((4, 128, 128), np.uint8)), [0.0, 1.0, 0.0])
 
 
 def test_road_follower_policy_reads_the_picture_and_the_hud_speed() -> None:
     from pixeldrive.games import load_profile
-    from pixeldrive.play_screen import _make_policy
+    from pixeldrive.play_screen import make_policy
 
     class FakeScreen:
         profile = load_profile("torcs")
@@ -176,10 +176,10 @@ def test_road_follower_policy_reads_the_picture_and_the_hud_speed() -> None:
 
     screen = FakeScreen()
     screen.unwrapped = screen
-    act = _make_policy("road-follower", screen, None)
+    act = make_policy("road-follower", screen, None)
     steer, accel, brake = act(np.zeros((4, 128, 128), np.uint8))
     # a straight, empty road below its target speed: wheel straight, throttle, no brake
     assert abs(steer) < 0.05 and accel > 0.5 and brake == 0.0
     screen.profile = load_profile("torcs-chase")  # no road_follower section
     with pytest.raises(ValueError, match="no `road_follower` section"):
-        _make_policy("road-follower", screen, None)
+        make_policy("road-follower", screen, None)
