@@ -51,7 +51,7 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {spec.name: spec for spec in (
     AlgorithmSpec("ddpg", "ddpg:DDPGAgent", discrete=False, rules=ACTOR_CRITIC,
                   presets=("ddpg-state",)),
     AlgorithmSpec("td3", "td3:TD3Agent", discrete=False, rules=ACTOR_CRITIC,
-                  presets=("td3-imitation",)),
+                  presets=("td3-imitation", "torcs-imitation")),
 )}
 
 # the presets, each algorithm's own first, then the variants, in the table's order
