@@ -163,8 +163,7 @@ def run_record(args: argparse.Namespace) -> int:
     if (controller_name == "agent") != (args.checkpoint is not None):
         raise ValueError("--controller agent needs --checkpoint PATH, and --checkpoint is used "
                          "only with --controller agent")
-    budgeted = args.seconds is not None or args.steps is not None
-    episodes = args.episodes if args.episodes is not None or budgeted else 1
+    episodes = _episodes(args)
     view = {"camera": args.camera}
     agent_cfg = agent = None
     if args.checkpoint is not None:
@@ -193,7 +192,8 @@ def run_record(args: argparse.Namespace) -> int:
 
         d = agent_cfg.env.discrete
         env = DiscretizeControls(env, d.steer, d.accel, d.brake)
-    budget = RecordingBudget(env, steps=args.steps, seconds=args.seconds) if budgeted else None
+    budget = (RecordingBudget(env, steps=args.steps, seconds=args.seconds)
+              if _budgeted(args) else None)
     env = budget or env
     writer = writer_for_env(
         args.out, env, source="sim", force=args.force, rewards="torcs",
@@ -212,6 +212,15 @@ def run_record(args: argparse.Namespace) -> int:
         return _record_with_progress(args.out, writer, episodes, run)
 
 
+def _budgeted(args: argparse.Namespace) -> bool:
+    return args.seconds is not None or args.steps is not None
+
+
+def _episodes(args: argparse.Namespace) -> int | None:
+    """--episodes, else 1 unless a --seconds or --steps budget sizes the recording."""
+    return args.episodes if args.episodes is not None or _budgeted(args) else 1
+
+
 def _run_record_screen(args: argparse.Namespace) -> int:
     from ..record_screen import ScreenRecordOptions, screen_recording
     from .common import screen_session
@@ -223,7 +232,7 @@ def _run_record_screen(args: argparse.Namespace) -> int:
         args.out, screen_session(args, checkpoint=args.checkpoint, max_steps=args.max_steps,
                                  track_seed=args.track_seed, torch_threads=args.threads or 1),
         controller=args.controller or "road-follower", label=args.label, disturb=args.disturb,
-        episodes=args.episodes, steps=args.steps, seconds=args.seconds, seed=args.seed,
+        episodes=_episodes(args), steps=args.steps, seconds=args.seconds, seed=args.seed,
         force=args.force, raw=args.raw)
     with screen_recording(options, log=lambda line: console.print(line, markup=False)) as rec:
         return _record_with_progress(args.out, rec.writer, options.episodes, rec.run)

@@ -126,3 +126,13 @@ def test_errors_are_one_line_and_exit_2(tmp_path, capsys):
     assert main(["dataset"]) == 2
     with pytest.raises(SystemExit):
         main(["record", "--out", str(tmp_path / "y"), "--source", "video"])
+
+
+def test_a_steps_budget_records_until_spent_and_keeps_the_episode_it_cuts(tmp_path):
+    out = str(tmp_path / "ds")
+    assert main(["record", "--out", out, "--max-steps", "20", "--track-seed", "oval",
+                 "--controller", "random", "--steps", "30"]) == 0
+    ds = Dataset(out)
+    # 20 steps (the time limit), then 10 of the next episode, which the budget ends
+    assert [ds.episode_info(i).steps for i in range(len(ds))] == [20, 10]
+    assert ds.episode(1).truncations[-1] and ds.episode(1).info(10)["termination"] == "budget"

@@ -150,7 +150,7 @@ def test_a_budget_in_seconds_ends_the_recording_with_the_episode_kept(torcs, tmp
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--source", "screen", "--game", "torcs"], "needs --episodes, --seconds or --steps"),
+    (["--source", "screen", "--seconds", "0"], "--seconds must be positive"),
     (["--source", "screen", "--camera", "driver", "--seconds", "5"], "--camera: only for --source sim"),
     (["--headless", "--episodes", "1"], "--headless: only for --source screen"),
     (["--source", "screen", "--controller", "expert", "--steps", "5"], "drives only the sim"),
