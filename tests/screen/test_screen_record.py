@@ -76,9 +76,10 @@ def run(options: ScreenRecordOptions) -> tuple[list, list[list[int]]]:
 
 @pytest.fixture(scope="module")
 def teacher(torcs, tmp_path_factory):
-    """Two episodes of the road follower, disturbed, and the source frames of each."""
+    """Two episodes of the road follower, disturbed, with the captured pictures (--raw), and
+    the source frames of each."""
     out = tmp_path_factory.mktemp("rec") / "torcs-teacher"
-    summaries, frames = run(recording(torcs, out, episodes=2, disturb=(0.5, 0.0, 0.0)))
+    summaries, frames = run(recording(torcs, out, episodes=2, disturb=(0.5, 0.0, 0.0), raw=True))
     return out, summaries, frames
 
 
@@ -89,10 +90,11 @@ def test_the_teacher_dataset_stores_the_followers_commands_on_its_frames(torcs, 
     assert ds.manifest["source"] == "screen" and ds.manifest["game_profile"] == "torcs"
     assert ds.frame_shape == (128, 128) and ds.stack == 4 and ds.verify().ok
     for i, numbers in enumerate(frames):
-        ep = ds.episode(i)
+        ep = ds.episode(i, raw=True)
         pictures = [RoadVideo.picture(k) for k in numbers]
         assert len(pictures) == STEPS + 1  # the reset's frame and one per step
         np.testing.assert_array_equal(ep.frames, [preprocess_frame(p, 128) for p in pictures])
+        np.testing.assert_array_equal(ep.raw, pictures)  # --raw: the captured pictures
         # the follower acts on the picture before each step; the last picture has no step
         np.testing.assert_allclose(ep.actions, follower_on(torcs, pictures[:-1]), atol=1e-6)
         assert np.ptp(ep.actions[:, 0]) > 0.2, "the road swings: so does the steer"
