@@ -6,7 +6,11 @@ by eye; precision, recall and F1 on the held-out tracks (`--held-out`, default g
 whose frames the model never saw), and, to show how far it carries, leave-one-track-out: a
 model refitted on all other tracks, scored on each track in turn.
 
-Speed: with `--recordings` (npz files from scripts/record_torcs_drive.py), the estimator's
+Speed, from the HUD: the estimator with the profile's HUD reader (`HudSpeed`) on the
+hand-labelled speed read-outs of tests/data/torcs_hud from recordings its glyphs were not
+learned from: Spearman rho and exact readings against the labels.
+
+Speed, from motion: with `--recordings` (npz files from scripts/record_torcs_drive.py), the estimator's
 pixel-change speed (`PixelChangeSpeed` with the profile's `reward.options` camera and mask,
 uncalibrated: the Spearman ρ needs no calibration) against the HUD's km/h on every frame
 where the HUD was read.
@@ -40,6 +44,9 @@ from pixeldrive.reward.surface import (  # noqa: E402
 )
 
 DATA_DIR = Path(__file__).resolve().parents[1] / "tests" / "data" / "torcs_offroad"
+HUD_DIR = DATA_DIR.parent / "torcs_hud"
+# the recordings scripts/learn_hud_glyphs.py learned the shipped glyphs from (not scored)
+HUD_TRAIN_TRACKS = ("a-speedway", "g-track-1/bumper-a")
 TARGETS = {"offroad_f1": 0.9, "speed_spearman": 0.95}
 
 
@@ -99,11 +106,44 @@ def speed(recordings: list[str]) -> dict:
     return out
 
 
+def hud_speed(data: Path, train_tracks: tuple[str, ...]) -> dict:
+    """The estimator's speed where the profile has a HUD read-out, on the labelled speed
+    crops of the recordings its glyphs were not learned from: each crop pasted into a blank
+    frame where the profile's region is, two frames per crop (the estimator needs a first)."""
+    from pixeldrive.reward.hud import HudReader
+    from pixeldrive.reward.sources import make_reward_source
+
+    profile = load_profile("torcs")
+    reader = HudReader.from_profile(profile)
+    crops = np.load(data / "crops.npz")["speed"]
+    labels = json.loads((data / "labels.json").read_text())
+    x, y, w, h = reader.fields["speed"].region
+    held = [i for i, t in enumerate(labels["speed_track"]) if t not in train_tracks]
+    got, truth = [], []
+    t0 = time.monotonic()
+    for i in held:
+        frame = np.zeros((480, 640, 3), np.uint8)
+        frame[y:y + h, x:x + w] = crops[i]
+        source = make_reward_source(profile.reward.model_copy(update={"source": "estimator"}),
+                                    hud=reader)
+        source.reset()
+        source(frame)
+        got.append(3.6 * source(frame).info["speed"])
+        truth.append(float(labels["speed"][i]))
+    v, t = np.array(got), np.array(truth)
+    return {"frames": len(held), "tracks": sorted({labels["speed_track"][i] for i in held}),
+            "truth_kmh_range": [float(t.min()), float(t.max())],
+            "exact": float(np.mean(np.abs(v - t) < 0.5)), "spearman": spearman(v, t),
+            "ms_per_frame": 1000 * (time.monotonic() - t0) / max(1, 2 * len(held))}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--held-out", default="g-track-3",
                     help="comma-separated tracks the surface model was not fitted on")
     ap.add_argument("--data", default=str(DATA_DIR))
+    ap.add_argument("--hud-data", default=str(HUD_DIR),
+                    help="labelled HUD crops (crops.npz, labels.json) for the read-out speed")
     ap.add_argument("--recordings", nargs="*", default=[],
                     help="drives recorded by scripts/record_torcs_drive.py, for the speed")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" /
@@ -119,6 +159,12 @@ def main() -> None:
           f"{TARGETS['offroad_f1']}); tune tracks F1 {r['tune']['f1']:.3f}")
     for t, s in r["leave_one_track_out"].items():
         print(f"  leave {t} out: F1 {s['f1']:.3f} ({r['tracks'][t]} frames)")
+    hs = hud_speed(Path(args.hud_data), HUD_TRAIN_TRACKS)
+    results["hud_speed"] = hs
+    print(f"speed from the HUD read-out (estimator, {hs['frames']} hand-labelled frames of "
+          f"{', '.join(hs['tracks'])}, {hs['truth_kmh_range'][0]:.0f}-"
+          f"{hs['truth_kmh_range'][1]:.0f} km/h): Spearman rho {hs['spearman']:.4f}, exact "
+          f"{100 * hs['exact']:.1f} % (target rho >= {TARGETS['speed_spearman']})")
     if args.recordings:
         results["speed"] = speed(args.recordings)
         print(f"speed Spearman rho, all recordings: {results['speed']['spearman']:.3f} "
