@@ -54,10 +54,14 @@ def datasets_root(root: str | Path | None) -> Iterator[None]:
             os.environ["MINARI_DATASETS_PATH"] = before
 
 
+def dataset_name(dataset_dir: str | Path) -> str:
+    """The folder's name reduced to what a Minari id and a Hub repo name allow."""
+    return re.sub(r"[^A-Za-z0-9_]+", "_", Path(dataset_dir).resolve().name).strip("_") or "data"
+
+
 def default_dataset_id(dataset_dir: str | Path) -> str:
-    """`pixeldrive/<folder name>-v0`, the name reduced to what a Minari id allows."""
-    name = re.sub(r"[^A-Za-z0-9_]+", "_", Path(dataset_dir).resolve().name).strip("_") or "data"
-    return f"pixeldrive/{name}-v0"
+    """`pixeldrive/<folder name>-v0`."""
+    return f"pixeldrive/{dataset_name(dataset_dir)}-v0"
 
 
 def _spaces(manifest: dict[str, Any]) -> tuple[spaces.Box, spaces.Box]:
