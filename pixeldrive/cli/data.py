@@ -72,18 +72,28 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--force", action="store_true", help="replace an existing dataset in --out")
     m.set_defaults(func=run_import)
     x = dsub.add_parser(
-        "export", help="write a dataset in another library's format (Minari)",
-        description="Write the dataset as a Minari dataset, by Minari's own writer: the stacked "
-        "observations the env returned (lossless), actions, rewards, terminations, truncations "
-        "and the numeric info fields; `minari.load_dataset(ID)` then reads it (with "
-        "MINARI_DATASETS_PATH set to --out). Needs `pip install 'pixeldrive[minari]'`.",
+        "export", help="write a dataset in another library's format (Minari, LeRobot)",
+        description="Write the dataset in another library's format, by that library's own "
+        "writer. --format minari: the stacked observations the env returned (lossless), "
+        "actions, rewards, terminations, truncations and the numeric info fields; "
+        "`minari.load_dataset(ID)` then reads it (with MINARI_DATASETS_PATH set to --out); "
+        "needs `pip install 'pixeldrive[minari]'`. --format lerobot: a LeRobotDataset (v3.0) "
+        "folder, one row per step (the frame as a PNG image, the action, next.reward, "
+        "next.done, next.terminated, next.truncated); `LeRobotDataset(ID, root=OUT)` then reads "
+        "it; needs lerobot, installed as docs/ecosystem.md says (bash scripts/bootstrap.sh does).",
         formatter_class=fmt)
     x.add_argument("dataset", help=DATASET_HELP)
-    x.add_argument("--format", choices=("minari",), default="minari", help="the target format")
-    x.add_argument("--out", metavar="DIR", help="the Minari datasets root to write under "
-                   "(default: Minari's, $MINARI_DATASETS_PATH or ~/.minari/datasets)")
+    x.add_argument("--format", choices=("minari", "lerobot"), default="minari",
+                   help="the target format")
+    x.add_argument("--out", metavar="DIR", help="minari: the Minari datasets root to write "
+                   "under (default: Minari's, $MINARI_DATASETS_PATH or ~/.minari/datasets); "
+                   "lerobot: the new dataset folder (default: $HF_LEROBOT_HOME/ID)")
     x.add_argument("--id", dest="dataset_id", metavar="ID", help="the Minari dataset id "
-                   "(default: pixeldrive/<folder name>-v0)")
+                   "(default: pixeldrive/<folder name>-v0) or LeRobot repo id (default: "
+                   "pixeldrive/<folder name>)")
+    x.add_argument("--fps", dest="export_fps", type=int, default=10, metavar="N",
+                   help="lerobot: frames a second, for its timestamps (the sim and the game "
+                   "loop run at 10)")
     x.set_defaults(func=run_export)
     d.set_defaults(func=lambda args: d.print_help() or 2)
 

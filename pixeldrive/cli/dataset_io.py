@@ -28,16 +28,31 @@ def run_import(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
-    from ..data.minari_export import default_dataset_id, export_minari
-
     bar = progress_bar("export")
     task = bar.add_task("export", total=None, status="")
     with bar:
-        data = export_minari(args.dataset, args.out, args.dataset_id,
-                             on_episode=lambda k, n: bar.update(task, completed=k, total=n))
+        return {"minari": _export_minari, "lerobot": _export_lerobot}[args.format](
+            args, lambda k, n: bar.update(task, completed=k, total=n))
+
+
+def _export_minari(args: argparse.Namespace, on_episode) -> int:
+    from ..data.minari_export import default_dataset_id, export_minari
+
+    data = export_minari(args.dataset, args.out, args.dataset_id, on_episode=on_episode)
     dataset_id = args.dataset_id or default_dataset_id(args.dataset)
     where = f"MINARI_DATASETS_PATH={args.out} " if args.out else ""
     console.print(f"wrote Minari dataset {dataset_id} ({data.total_episodes} episodes, "
                   f"{data.total_steps} steps); read it with {where}python -c \"import minari; "
                   f"print(minari.load_dataset('{dataset_id}'))\"")
+    return 0
+
+
+def _export_lerobot(args: argparse.Namespace, on_episode) -> int:
+    from ..data.lerobot_export import export_lerobot
+
+    data = export_lerobot(args.dataset, args.out, args.dataset_id, fps=args.export_fps,
+                          on_episode=on_episode)
+    console.print(f"wrote LeRobot dataset {data.repo_id} ({data.meta.total_episodes} episodes, "
+                  f"{data.meta.total_frames} frames at {data.fps} fps) in {data.root}; read it "
+                  f"with LeRobotDataset('{data.repo_id}', root='{data.root}') (docs/ecosystem.md)")
     return 0
