@@ -8,6 +8,7 @@ cd "$(dirname "$0")/.."
 
 PYTHON=${PYTHON:-python3}
 TORCH_VERSION=${TORCH_VERSION:-2.13.0}
+TORCHVISION_VERSION=${TORCHVISION_VERSION:-0.28.0}  # the torchvision built for TORCH_VERSION
 APT_PACKAGES="xvfb xdotool x11-utils"
 for arg in "$@"; do
   case "$arg" in
@@ -53,4 +54,15 @@ if ! .venv/bin/python -c "import torch, sys; sys.exit(torch.__version__.split('+
 fi
 echo "bootstrap: installing pixeldrive[dev]"
 pip_install -e ".[dev]"
+# LeRobot (dataset export --format lerobot and its test) pins an older torch and torchvision:
+# it goes in without its requirements (the dev extra holds those its dataset code imports),
+# and torchvision is pinned beside torch, so pip stops rather than change torch
+LEROBOT_VERSION=$(.venv/bin/python -c "from pixeldrive.data.lerobot_export import LEROBOT_VERSION as v; print(v)")
+echo "bootstrap: installing torchvision==$TORCHVISION_VERSION and lerobot==$LEROBOT_VERSION (--no-deps)"
+pip_install "torchvision==$TORCHVISION_VERSION" "torch==$TORCH_VERSION"
+pip_install --no-deps "lerobot==$LEROBOT_VERSION"
+if ! .venv/bin/python -c "import torch, sys; sys.exit(torch.__version__.split('+')[0] != '$TORCH_VERSION')"; then
+  echo "bootstrap: torch is no longer $TORCH_VERSION after the installs above" >&2
+  exit 1
+fi
 echo "bootstrap: done (.venv/bin/pixeldrive --help)"
