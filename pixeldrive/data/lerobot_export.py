@@ -28,8 +28,9 @@ from .reader import Dataset
 
 LEROBOT_VERSION = "0.4.4"  # the newest LeRobot for Python 3.11 (0.5 needs 3.12)
 #: How LeRobot is installed beside our torch: its own requirements pin an older torch.
-LEROBOT_INSTALL = (f"pip install 'pixeldrive[lerobot]' torchvision==<the one built for your "
-                   f"torch: 0.28.0 for 2.13> && pip install --no-deps lerobot=={LEROBOT_VERSION}")
+LEROBOT_INSTALL = (f"pip install 'pixeldrive[lerobot]' torchvision==0.28.0 && pip install "
+                   f"--no-deps lerobot=={LEROBOT_VERSION} (torchvision 0.28.0 is the one built "
+                   "for torch 2.13: take the one for yours)")
 TASK = "drive"  # LeRobot files every frame under a task, a prompt in words
 IMAGE = "observation.image"
 #: The per-step columns, each LeRobot feature with its dtype, scalar ones of shape (1,).

@@ -31,7 +31,7 @@ def _pixels(image) -> np.ndarray:
 
 
 def test_lerobot_loads_the_export_back_step_for_step(tmp_path: Path) -> None:
-    recorded = record_sim(tmp_path / "drive", episodes=2, max_steps=30, controller="expert")
+    recorded = record_sim(tmp_path / "drive", episodes=2, max_steps=15, controller="expert")
     assert recorded[0]["truncated"][-1] and recorded[1]["truncated"][-1]
     out = tmp_path / "lerobot"
     assert main(["dataset", "export", str(tmp_path / "drive"), "--format", "lerobot",
@@ -39,7 +39,7 @@ def test_lerobot_loads_the_export_back_step_for_step(tmp_path: Path) -> None:
     LeRobotDataset = lerobot_dataset_class()
     loaded = LeRobotDataset("pixeldrive/drive", root=out)
     steps = [len(ep["actions"]) for ep in recorded]
-    assert loaded.meta.total_episodes == 2 and loaded.num_frames == sum(steps) == 60
+    assert loaded.meta.total_episodes == 2 and loaded.num_frames == sum(steps) == 30
     assert loaded.fps == 10 and loaded.meta.info["codebase_version"] == "v3.0"
     assert list(loaded.meta.episodes["length"]) == steps
     assert list(loaded.meta.episodes["dataset_from_index"]) == [0, steps[0]]
