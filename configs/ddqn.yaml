@@ -2,8 +2,8 @@
 algorithm: ddqn
 env:
   source: sim
-  track_seeds: 0-49          # training tracks
-  eval_track_seeds: 1000-1019  # held out, never trained on
+  # tracks: pixeldrive.track_sets (training 0-49,m0-49: half mirrored, so right-hand
+  # corners too; evaluations, which choose `best`, on validation 2000-2009,m2010-2019)
   difficulty: normal
   camera: chase
   size: 128
@@ -22,7 +22,7 @@ total_steps: 300000
 discount_factor: 0.99
 training_interval: 4
 start_training_at: 5000
-evaluation_samples: 5
+evaluation_samples: 20     # one per validation track
 eval_interval: 25000
 target_update_interval: 1000   # updates between hard target copies
 snapshot_interval: 50

@@ -5,8 +5,8 @@
 algorithm: td3
 env:
   source: sim
-  track_seeds: 0-49
-  eval_track_seeds: 1000-1019
+  # tracks: pixeldrive.track_sets (training 0-49,m0-49: half mirrored, so right-hand
+  # corners too; evaluations, which choose `best`, on validation 2000-2009,m2010-2019)
   difficulty: normal
   camera: chase
   size: 128

@@ -2,8 +2,8 @@
 algorithm: td3
 env:
   source: sim
-  track_seeds: 0-49
-  eval_track_seeds: 1000-1019
+  # tracks: pixeldrive.track_sets (training 0-49,m0-49: half mirrored, so right-hand
+  # corners too; evaluations, which choose `best`, on validation 2000-2009,m2010-2019)
   difficulty: normal
   camera: chase
   size: 128
@@ -30,7 +30,7 @@ total_steps: 300000
 discount_factor: 0.99
 training_interval: 4
 start_training_at: 5000
-evaluation_samples: 5
+evaluation_samples: 20     # one per validation track
 eval_interval: 25000
 soft_target_update_rate: 0.005
 snapshot_interval: 50

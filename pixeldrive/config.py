@@ -15,10 +15,18 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from .agents.registry import ALGORITHMS, PRESETS, algorithm
 from .agents.rules import fail
+from .track_sets import TRAINING, VALIDATION, check_not_test
 from .validation import (  # callers import them here too
     ConfigError,
     read_yaml,
@@ -47,8 +55,9 @@ class DiscreteConfig(_Strict):
 
 class EnvConfig(_Strict):
     source: str = "sim"  # sim | gym:ENV_ID
-    track_seeds: int | str | list[int] = "0-49"
-    eval_track_seeds: int | str | list[int] = "1000-1019"
+    track_seeds: int | str | list[int] = TRAINING.seeds
+    # the periodic evaluations, which choose `best`: validation tracks, never the test set's
+    eval_track_seeds: int | str | list[int] = VALIDATION.seeds
     difficulty: Literal["easy", "normal", "hard"] = "normal"
     camera: Literal["chase", "driver", "topdown"] = "chase"
     obs_type: Literal["pixels", "state"] = "pixels"
@@ -72,10 +81,11 @@ class EnvConfig(_Strict):
 
     @field_validator("track_seeds", "eval_track_seeds", mode="before")
     @classmethod
-    def _seeds(cls, v: Any) -> Any:
+    def _seeds(cls, v: Any, info: ValidationInfo) -> Any:
         from .sim.seeds import parse_seed_list  # the sim loads only once a config names tracks
 
-        parse_seed_list(v)
+        check_not_test(parse_seed_list(v), "trained on" if info.field_name == "track_seeds"
+                       else "evaluated on while training (it chooses `best`)")
         return v
 
     @field_validator("source")

@@ -52,6 +52,7 @@ from .run_folder import discard_failed_run, load_run_config  # noqa: F401  (call
 from .scalars import ScalarLogger
 from .sim.seeds import parse_seed_list
 from .stopping import StopFlag
+from .track_sets import check_not_test
 
 SCALAR_INTERVAL = 1000  # env steps between two writes of the update scalars (and at episode ends)
 
@@ -196,6 +197,8 @@ class Trainer:
     def run_eval(self) -> dict[str, Any]:
         cfg, c = self.cfg, self.counters
         started, train_time = time.perf_counter(), self.elapsed() - c.eval_time
+        if cfg.env.source == "sim":  # what ranks `best` must never be the reported tracks
+            check_not_test(self.eval_seeds, "evaluated on while training (it chooses `best`)")
         env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True)
         self.agent.train_mode(False)
 
