@@ -21,8 +21,10 @@ scale is [-1, 1] for every control).
 `--set strategy.random_brake=P` also reaches SB3's DQN: its env's `action_space.sample()`,
 which SB3 explores with, then brakes at the same rate as our epsilon-greedy's random actions.
 
-Choosing a run's best checkpoint on the held-out tracks would make its held-out figures
-optimistic. With `--pick-tracks 2000-2019` every evaluation is repeated on those tracks,
+The periodic evaluations drive the validation tracks (`pixeldrive.track_sets`), which also
+choose each run's `checkpoints/best`; the test tracks are driven only by the honest mode
+below. (Before, they drove 1000-1019, which both chose `best` and were reported, and so
+gave optimistic figures.) With `--pick-tracks 2000-2019` every evaluation is repeated on those tracks,
 `checkpoints/best` is ranked there (lap completion, then speed if it laps, then return), and
 each run's summary gives the held-out figures of the evaluation chosen (`picked_*`).
 
@@ -34,6 +36,15 @@ evaluation, so Ctrl-C keeps what was measured.
 
     python benchmarks/learning.py --entries dqn,sb3-dqn --seeds 0,1,2 --steps 300000 \\
         --eval-interval 25000 --keep runs/learning --device cuda
+
+The honest mode (`learning_test.py`): `--preset NAME --seeds 0-4` trains the seeds one after
+another in `--keep` (default runs/sweep; rerun to resume: finished seeds are skipped), then
+drives each seed's best checkpoint over the test set and reports the IQM and 95 % bootstrap
+interval over seeds of lap completion and speed vs the expert, the worst seed, and a page
+of the failures; `--runs DIR...` does only the test, for run folders already trained:
+
+    python benchmarks/learning.py --preset td3 --seeds 0-4 --steps 100000 --threads 1
+    python benchmarks/learning.py --runs runs/sweep/td3 --label td3
 """
 
 from __future__ import annotations
@@ -53,6 +64,7 @@ from pixeldrive.checkpoint import CheckpointError, read_meta, resolve_checkpoint
 from pixeldrive.cli.train import progress_printer
 from pixeldrive.fileio import atomic_write_text, read_jsonl, truncate_jsonl
 from pixeldrive.sim.seeds import parse_seed_list
+from pixeldrive.track_sets import TRAINING, VALIDATION, check_not_test
 from pixeldrive.train import Trainer, load_run_config
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -60,6 +72,7 @@ from host import host  # noqa: E402
 from learning_common import curve_row, parse_sets, train_config  # noqa: E402
 from learning_report import plot, show, summary, table  # noqa: E402
 from learning_sb3 import SB3_ENTRIES, run_sb3, sb3_action_noise, sb3_kwargs  # noqa: E402, F401
+from learning_test import evaluate_seeds, find_runs  # noqa: E402
 
 BN = {"network.batch_norm": True, "critic.batch_norm": True}
 OU = {"strategy.method": "ornstein_uhlenbeck", "strategy.theta": [0.6, 1.0, 1.0],
@@ -167,14 +180,17 @@ def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=Formatter,
                                  epilog=f"entries (--entries):\n{listing}")
     ap.add_argument("--entries", default=HEADLINE, help="comma list of entries (below)")
-    ap.add_argument("--seeds", default="0", help="comma list; every entry runs once per seed (seed-major order)")
+    ap.add_argument("--seeds", default="0", help="e.g. 0,1,2 or 0-4; every entry runs once per "
+                    "seed (seed-major order)")
     ap.add_argument("--steps", type=int, default=300_000, help="env-step budget per run")
     ap.add_argument("--eval-interval", type=int, default=25_000,
                     help="env steps between evaluations (0: only at the end)")
-    ap.add_argument("--eval-episodes", type=int, default=20,
+    ap.add_argument("--eval-episodes", type=int, default=len(VALIDATION.tracks()),
                     help="episodes per evaluation; episode i drives eval track i mod n")
-    ap.add_argument("--train-tracks", default="0-49", help="track seeds to train on")
-    ap.add_argument("--eval-tracks", default="1000-1019", help="held-out track seeds")
+    ap.add_argument("--train-tracks", default=TRAINING.seeds, help="track seeds to train on")
+    ap.add_argument("--eval-tracks", default=VALIDATION.seeds,
+                    help="the tracks of the evaluations during training, which choose `best` "
+                    "(never the test set's)")
     ap.add_argument("--pick-tracks", default="", metavar="SEEDS",
                     help="also evaluate on these tracks (e.g. 2000-2019) after each held-out "
                     "evaluation, and choose each run's best checkpoint on them, so the "
@@ -204,7 +220,56 @@ def parser() -> argparse.ArgumentParser:
                     help="the JSON: curves and summaries per entry and seed, machine, command")
     ap.add_argument("--plot", default="benchmarks/results/learning.png",
                     help="mean progress against env steps and against training hours")
+    honest = ap.add_argument_group("honest mode (learning_test.py): seeds on the test set")
+    honest.add_argument("--preset", choices=sorted(ENTRIES), metavar="ENTRY",
+                        help="train --seeds of this entry (a preset, e.g. td3) one after "
+                        "another in --keep (default runs/sweep), then test them")
+    honest.add_argument("--runs", nargs="+", metavar="RUN",
+                        help="test these instead: run folders, a folder of them (a sweep's), "
+                        "checkpoints or shipped agents (pretrained/td3-scratch)")
+    honest.add_argument("--label", help="the name of the results (default: the preset, or "
+                        "the first run's folder name)")
+    honest.add_argument("--pick", choices=("best", "latest"), default="best",
+                        help="which checkpoint of each run folder is tested")
+    honest.add_argument("--test-per-group", type=int, default=None, metavar="N",
+                        help="only the first N tracks of each test group (a quick look; the "
+                        "default, every track, is what to report)")
+    honest.add_argument("--test-out", default="benchmarks/results",
+                        help="where learning-test-LABEL.json and its folder go")
     return ap
+
+
+def parse_seeds(text: str) -> list[int]:
+    try:
+        seeds = parse_seed_list(text)
+    except ValueError as exc:
+        raise SystemExit(f"--seeds: {exc}") from None
+    if not all(isinstance(s, int) for s in seeds):
+        raise SystemExit(f"--seeds {text!r}: training seeds are numbers, e.g. 0,1,2 or 0-4")
+    return seeds
+
+
+def honest(args: argparse.Namespace, argv: list[str]) -> int:
+    """`--preset`: train the seeds (resuming), then test; `--runs`: test only."""
+    if args.test_per_group is not None and args.test_per_group < 1:
+        raise SystemExit("--test-per-group must be at least 1 (leave it out for every track)")
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    command = " ".join(["python", "benchmarks/learning.py", *argv])
+    if args.runs:
+        runs = find_runs(args.runs, args.pick)
+        label = args.label or Path(args.runs[0].rstrip("/")).name
+    else:
+        root = Path(args.keep or "runs/sweep") / args.preset
+        runs = {}
+        for seed in parse_seeds(args.seeds):
+            run_dir = root / f"seed{seed}"
+            run_ours(args.preset, seed, args, run_dir,
+                     lambda row, quiet=False, seed=seed: quiet or show(args.preset, seed, row))
+            runs[f"seed{seed}"] = str(run_dir / args.pick)
+        label = args.label or args.preset
+    evaluate_seeds(label, runs, args, command, host(args.device))
+    return 0
 
 
 def describe(name: str, args: argparse.Namespace) -> dict[str, Any]:
@@ -220,12 +285,14 @@ def describe(name: str, args: argparse.Namespace) -> dict[str, Any]:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parser().parse_args(argv)
+    if args.preset or args.runs:
+        return honest(args, argv)
     names = [n.strip() for n in args.entries.split(",") if n.strip()]
     unknown = [n for n in names if n not in ENTRIES and n not in SB3_ENTRIES]
     if unknown or args.eval_episodes < 1:
         raise SystemExit(f"unknown entries {unknown}; see --help" if unknown
                          else "--eval-episodes must be at least 1")
-    seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
+    seeds = parse_seeds(args.seeds)
     if args.pick_tracks:
         try:
             shared = set(parse_seed_list(args.pick_tracks)) & set(parse_seed_list(args.eval_tracks))
@@ -234,6 +301,10 @@ def main(argv: list[str] | None = None) -> int:
         if shared:
             raise SystemExit(f"--pick-tracks shares {sorted(shared)[:5]} with --eval-tracks: "
                              "a checkpoint chosen on held-out tracks is not held out")
+        try:
+            check_not_test(parse_seed_list(args.pick_tracks), "chosen on")
+        except ValueError as exc:
+            raise SystemExit(f"--pick-tracks: {exc}") from None
     if args.threads:
         torch.set_num_threads(args.threads)
     root = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="pd-learning-"))

@@ -11,9 +11,8 @@ from typing import Any
 import yaml
 
 from pixeldrive.config import load_config
-from pixeldrive.evaluate import eval_rank
+from pixeldrive.evaluate import EVAL_SEED, eval_rank  # noqa: F401  (the runners import it here)
 
-EVAL_SEED = 10_000  # the Trainer's evaluation seed: every entry drives the same episodes
 METRICS = ("lap_completion_rate", "mean_progress", "mean_speed", "off_track_rate",
            "mean_return", "speed_vs_expert")
 # pick_*: the same evaluation on the --pick-tracks, which choose a run's best checkpoint

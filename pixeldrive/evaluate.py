@@ -9,9 +9,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from .episodes import run_episode
+from .episodes import EpisodeStats, Step, run_episode
 from .sim import expert_lap, get_track
 from .sim.track import mirrored_base
+
+EVAL_SEED = 10_000  # the reset seed of every evaluation's first episode (training's and tests')
 
 
 def eval_rank(result: Mapping[str, Any]) -> list[float]:
@@ -34,16 +36,18 @@ def expert_mean_speed(track_seed: int | str, difficulty: str, action_repeat: int
 def evaluate(env: gym.Env, act: Callable[[np.ndarray], Any], episodes: int,
              track_seeds: list[int] | None = None, seed: int = 0,
              difficulty: str = "normal", action_repeat: int = 5,
-             on_episode: Callable[[int, dict[str, Any]], None] | None = None) -> dict[str, Any]:
+             on_episode: Callable[[int, dict[str, Any]], None] | None = None,
+             on_step: Callable[[Step, EpisodeStats], None] | None = None) -> dict[str, Any]:
     """Run `episodes` greedy episodes; episode i drives track_seeds[i % len] when given.
-    `on_episode(i, row)` is called after each, with its row of `per_episode`.
+    `on_episode(i, row)` is called after each, with its row of `per_episode`; `on_step` is
+    `run_episode`'s (e.g. `failures.FailureRecorder.step`).
 
     A lap counts as completed only if the car never left the road on the way.
     """
     rows = []
     for i in range(episodes):
         options = {"track_seed": track_seeds[i % len(track_seeds)]} if track_seeds else None
-        st = run_episode(env, act, episode=i, seed=seed + i, options=options)
+        st = run_episode(env, act, episode=i, seed=seed + i, options=options, on_step=on_step)
         info = st.info
         row = {"track_seed": st.track_seed, "return": st.total_reward,
                "progress": float(info.get("laps_done", 0.0)), "lap_completed": st.lap_completed,

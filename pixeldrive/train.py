@@ -46,7 +46,7 @@ from .config import TrainConfig, check_device, dump_config
 from .demos import cloning_memory, learn_from_demonstrations
 from .envs.factory import make_env
 from .envs.wrappers import mirror_action
-from .evaluate import eval_rank, evaluate
+from .evaluate import EVAL_SEED, eval_rank, evaluate
 from .fileio import atomic_write_text, truncate_jsonl
 from .run_folder import discard_failed_run, load_run_config  # noqa: F401  (callers import it here)
 from .scalars import ScalarLogger
@@ -211,7 +211,7 @@ class Trainer:
             result = evaluate(env, self.agent.greedy(),
                               cfg.evaluation_samples,
                               self.eval_seeds if cfg.env.source == "sim" else None,
-                              seed=10_000, difficulty=cfg.env.difficulty,
+                              seed=EVAL_SEED, difficulty=cfg.env.difficulty,
                               action_repeat=cfg.env.action_repeat, on_episode=show)
         finally:
             self.agent.train_mode(True)

@@ -189,3 +189,40 @@ def test_the_host_block_names_the_cpu_and_falls_back_without_cpuinfo(monkeypatch
     monkeypatch.setattr(host.platform, "processor", lambda: "")
     monkeypatch.setattr(host.platform, "machine", lambda: "aarch64")
     assert host.cpu_model() == "aarch64"
+
+
+@pytest.mark.timeout(300)
+def test_the_honest_mode_trains_seeds_tests_them_and_resumes(tmp_path: Path, capsys) -> None:
+    bench = load_script()
+    keep, out = tmp_path / "sweep", tmp_path / "results"
+    argv = ["--preset", "dqn", "--seeds", "0-1", "--steps", "40", "--eval-interval", "40",
+            "--eval-episodes", "1", "--train-tracks", "oval", "--eval-tracks", "oval",
+            "--threads", "1", "--keep", str(keep), "--test-out", str(out),
+            "--test-per-group", "1"]
+    for item in ("network.width=0.25", "network.features=64", "replay_memory.memory_size=100",
+                 "start_training_at=20", "num_max_steps=12", "env.size=56"):
+        argv += ["--set", item]
+    assert bench.main(argv) == 0
+    result = json.loads((out / "learning-test-dqn.json").read_text())
+    assert set(result["seeds"]) == {"seed0", "seed1"}
+    for run in result["seeds"].values():
+        assert [(r["group"], r["track_seed"]) for r in run["per_episode"]] == \
+            [("normal", 7000), ("mirrored", "m7020"), ("hard", 7040)]
+        assert run["checkpoint"].endswith("step-000000040")  # `best`, chosen on the oval
+    agg = result["aggregate"]
+    assert agg["seeds"] == 2 and agg["laps"]["worst_seed"] in ("seed0", "seed1")
+    lo, hi = agg["laps"]["ci95"]
+    assert 0.0 <= lo <= agg["laps"]["iqm"] <= hi <= 1.0
+    assert set(agg["laps"]["by_group"]) == {"normal", "mirrored", "hard"}
+    # twelve steps never make a lap: every track is a failure, with its pictures and trace
+    page = (out / "learning-test-dqn" / "failures.md").read_text()
+    assert "6 failed tracks." in page
+    for run in result["seeds"].values():
+        assert len(run["failures"]) == 3
+    for link in re.findall(r"\]\(([^)]+)\)", page):
+        assert (out / "learning-test-dqn" / link).is_file(), link
+    capsys.readouterr()
+
+    assert bench.main(argv) == 0  # a rerun trains nothing and drives nothing again
+    said = capsys.readouterr().out
+    assert said.count("skipped") == 2 and said.count("reused") == 2, said
