@@ -211,7 +211,7 @@ class TrainConfig(_Strict):
     discount_factor: float = Field(0.99, ge=0.0, le=1.0)
     training_interval: int = Field(4, ge=1)  # env steps per gradient update
     start_training_at: int = Field(5_000, ge=0)  # env steps before the first update
-    evaluation_samples: int = Field(5, ge=0)  # episodes per evaluation
+    evaluation_samples: int = Field(20, ge=0)  # episodes per evaluation: each validation track once
     eval_interval: int = Field(25_000, ge=0)  # env steps between evaluations (0: only at end)
     soft_target_update_rate: float | None = Field(None, gt=0.0, le=1.0)  # tau
     target_update_interval: int | None = Field(None, ge=1)  # hard copy every N updates
