@@ -73,7 +73,7 @@ def evaluate_seeds(label: str, runs: dict[str, str], args: argparse.Namespace,
         "test_set": {g.name: {"seeds": g.seeds, "difficulty": g.difficulty} for g in TEST.groups},
         "tracks_per_group": args.test_per_group,
         "aggregate": aggregate({n: s["per_episode"] for n, s in seeds.items()}, groups),
-        "seeds": seeds, "failures_page": str(folder / "failures.md")}
+        "seeds": seeds, "failures_page": f"{folder.name}/failures.md"}
     write_failure_page(failures, folder / "failures.md",
                        f"{label}: test-set failures ({len(runs)} seeds)")
     out = Path(args.test_out) / f"learning-test-{label}.json"
