@@ -46,12 +46,13 @@ from .config import TrainConfig, check_device, dump_config
 from .demos import cloning_memory, learn_from_demonstrations
 from .envs.factory import make_env
 from .envs.wrappers import mirror_action
-from .evaluate import eval_rank, evaluate
+from .evaluate import EVAL_SEED, eval_rank, evaluate
 from .fileio import atomic_write_text, truncate_jsonl
 from .run_folder import discard_failed_run, load_run_config  # noqa: F401  (callers import it here)
 from .scalars import ScalarLogger
 from .sim.seeds import parse_seed_list
 from .stopping import StopFlag
+from .track_sets import check_not_test
 
 SCALAR_INTERVAL = 1000  # env steps between two writes of the update scalars (and at episode ends)
 
@@ -196,6 +197,8 @@ class Trainer:
     def run_eval(self) -> dict[str, Any]:
         cfg, c = self.cfg, self.counters
         started, train_time = time.perf_counter(), self.elapsed() - c.eval_time
+        if cfg.env.source == "sim":  # what ranks `best` must never be the reported tracks
+            check_not_test(self.eval_seeds, "evaluated on while training (it chooses `best`)")
         env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps, evaluation=True)
         self.agent.train_mode(False)
 
@@ -208,7 +211,7 @@ class Trainer:
             result = evaluate(env, self.agent.greedy(),
                               cfg.evaluation_samples,
                               self.eval_seeds if cfg.env.source == "sim" else None,
-                              seed=10_000, difficulty=cfg.env.difficulty,
+                              seed=EVAL_SEED, difficulty=cfg.env.difficulty,
                               action_repeat=cfg.env.action_repeat, on_episode=show)
         finally:
             self.agent.train_mode(True)
