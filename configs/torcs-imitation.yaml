@@ -32,6 +32,8 @@ replay_memory:
   mode: buffer
   memory_size: 100000
   sample_size: 32
+  random_shift: 4         # frames shifted by up to 4 px per sample: a clone of a few drives must not
+                          # learn the exact pixels of where the road was
 strategy:
   method: gaussian
   sigma: [0.2, 0.2, 0.1]
@@ -44,7 +46,7 @@ td3: {policy_noise: 0.2, noise_clip: 0.5, policy_delay: 2}
 clip_grad_norm: 10.0
 demonstrations:
   dataset: data/torcs-teacher
-  pretrain_updates: 4000
+  pretrain_updates: 2500
   pretrain_td: false            # clone only: the critic is not trained
   seed_replay: false            # no env steps follow, so no replay to seed
   batch_size: 64
