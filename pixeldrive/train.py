@@ -70,10 +70,13 @@ class Counters:
     stop_reason: str | None = None
 
 
-def build_agent(cfg: TrainConfig, env, device: str) -> Agent:
+def build_agent(cfg: TrainConfig, env, device: str,
+                rng: np.random.Generator | None = None) -> Agent:
+    """The agent of `cfg` for `env`'s spaces; its exploration draws from `rng` (default: the
+    run's own stream)."""
     n_actions = int(env.action_space.n) if cfg.discrete else None
     return make_agent(cfg, env.observation_space.shape, n_actions, device,
-                      np.random.default_rng([cfg.seed, 1]))
+                      rng if rng is not None else np.random.default_rng([cfg.seed, 1]))
 
 
 class Trainer:
@@ -270,18 +273,7 @@ class Trainer:
 
     def _train(self) -> dict[str, Any]:
         cfg, c, agent, replay = self.cfg, self.counters, self.agent, self.replay
-        rm = cfg.replay_memory
-        next_eval = (c.steps // cfg.eval_interval + 1) * cfg.eval_interval \
-            if cfg.eval_interval else None
-        session_start = self._session_start = time.perf_counter()
-        self._wall_at_start, steps_at_start = c.wall_time, c.steps
-        # (DDPG/TD3 only: the config refuses it elsewhere) until the first update, unless the
-        # policy was pretrained on demonstrations; a resumed run has updates and acts on
-        d = cfg.demonstrations
-        random_start = cfg.strategy.random_start and not (d and d.pretrain_updates)
-        anneal = any(o.final_learning_rate is not None for o in cfg.optimizers().values())
-        self.scalars = ScalarLogger(self.run_dir, cfg.tensorboard, cfg.wandb,
-                                    cfg.model_dump(mode="json"), resume_step=c.steps or None)
+        random_start = self._begin_session()
         with StopFlag() as stop:
             try:
                 while self._done() is None and not stop.requested:
@@ -298,49 +290,88 @@ class Trainer:
                         replay.add(obs, action, reward, next_obs, term, trunc)
                         obs, done = next_obs, term or trunc
                         ep_return += float(reward)
-                        c.steps += 1
-                        agent.observe_step(done)
-                        if (c.steps >= self.start_training_at
-                                and c.steps % cfg.training_interval == 0
-                                and len(replay) >= (1 if rm.mode == "online" else rm.sample_size)):
-                            if anneal:
-                                agent.anneal_learning_rates(c.steps, cfg.start_training_at)
-                            m = agent.update(replay.sample(rm.sample_size))
-                            c.updates += 1
-                            self.losses.append(m.get("loss", m.get("critic_loss", 0.0)))
-                            self.scalars.update(m)
-                        if c.steps % SCALAR_INTERVAL == 0:
-                            self.scalars.write_updates(c.steps, c.updates, agent)
-                        if next_eval is not None and c.steps >= next_eval:
-                            self.run_eval()
-                            self._note_best()
-                            next_eval += cfg.eval_interval
-                        if self.progress and c.steps % 250 == 0:
-                            self._tick(session_start, c.steps - steps_at_start)
-                        if stop.requested or c.steps >= cfg.total_steps:
-                            break  # the final save below marks a pending best
-                        if self._best_pending and not done:  # (at an episode's end: below)
-                            self.save()
+                        if self._after_step(done, stop):
+                            break
                     c.wall_time = self.elapsed()
                     if done:  # an episode cut short by a stop request is not counted
-                        self._end_episode(ep_return, ep_steps, c.steps - ep_start, info)
-                        # one save for a best and a snapshot at the same step; when the loop
-                        # ends here (budget or stop request), the final save below writes it
-                        if (self._best_pending or c.episodes % cfg.snapshot_interval == 0) \
-                                and not (self._done() or stop.requested):
-                            self.save()
+                        self._episode_done(ep_return, ep_steps, c.steps - ep_start, info, stop)
             finally:
-                c.stop_reason = stop.requested or self._done() or "interrupted"
-                if cfg.eval_interval == 0 or self.last_eval is None or \
-                        self.last_eval["steps"] != c.steps:
-                    if not stop.requested and cfg.evaluation_samples:
-                        self.run_eval()
-                        self._note_best()
-                c.wall_time = self.elapsed()
-                self.save()
-                self.scalars.close()
-                from .report import write_report
-                write_report(self.run_dir)
+                self._finish(stop)
+        return self._result()
+
+    # -- the parts of a session every loop shares (pixeldrive.distributed's learner too) -----
+    def _begin_session(self) -> bool:
+        """Start this session's clock, scalars and evaluation schedule; returns whether the
+        first actions are uniform random (`strategy.random_start`)."""
+        cfg, c = self.cfg, self.counters
+        self._next_eval = (c.steps // cfg.eval_interval + 1) * cfg.eval_interval \
+            if cfg.eval_interval else None
+        self._session_start = time.perf_counter()
+        self._wall_at_start, self._steps_at_start = c.wall_time, c.steps
+        self._anneal = any(o.final_learning_rate is not None for o in cfg.optimizers().values())
+        self.scalars = ScalarLogger(self.run_dir, cfg.tensorboard, cfg.wandb,
+                                    cfg.model_dump(mode="json"), resume_step=c.steps or None)
+        # (DDPG/TD3 only: the config refuses it elsewhere) until the first update, unless the
+        # policy was pretrained on demonstrations; a resumed run has updates and acts on
+        d = cfg.demonstrations
+        return cfg.strategy.random_start and not (d and d.pretrain_updates)
+
+    def _after_step(self, done: bool, stop: StopFlag) -> bool:
+        """The bookkeeping of one env step already in the replay: counters, the update due at
+        this step, scalars, evaluations, progress and the save of a new best. True when the
+        run stops here (a stop request or the step budget)."""
+        cfg, c, agent, rm = self.cfg, self.counters, self.agent, self.cfg.replay_memory
+        c.steps += 1
+        agent.observe_step(done)
+        if (c.steps >= self.start_training_at and c.steps % cfg.training_interval == 0
+                and len(self.replay) >= (1 if rm.mode == "online" else rm.sample_size)):
+            if self._anneal:
+                agent.anneal_learning_rates(c.steps, cfg.start_training_at)
+            m = agent.update(self.replay.sample(rm.sample_size))
+            c.updates += 1
+            self.losses.append(m.get("loss", m.get("critic_loss", 0.0)))
+            self.scalars.update(m)
+        if c.steps % SCALAR_INTERVAL == 0:
+            self.scalars.write_updates(c.steps, c.updates, agent)
+        if self._next_eval is not None and c.steps >= self._next_eval:
+            self.run_eval()
+            self._note_best()
+            self._next_eval += cfg.eval_interval
+        if self.progress and c.steps % 250 == 0:
+            self._tick(self._session_start, c.steps - self._steps_at_start)
+        if stop.requested or c.steps >= cfg.total_steps:
+            return True  # the final save marks a pending best
+        if self._best_pending and not done:  # (at an episode's end: _episode_done)
+            self.save()
+        return False
+
+    def _episode_done(self, ep_return: float, ep_steps: int, steps: int, info: dict,
+                      stop: StopFlag) -> None:
+        self._end_episode(ep_return, ep_steps, steps, info)
+        # one save for a best and a snapshot at the same step; when the loop ends here
+        # (budget or stop request), the final save in _finish writes it
+        if (self._best_pending or self.counters.episodes % self.cfg.snapshot_interval == 0) \
+                and not (self._done() or stop.requested):
+            self.save()
+
+    def _finish(self, stop: StopFlag) -> None:
+        """The end of every session: the final evaluation (unless stopped by a signal or just
+        evaluated), the final checkpoint and the report."""
+        cfg, c = self.cfg, self.counters
+        c.stop_reason = stop.requested or self._done() or "interrupted"
+        if cfg.eval_interval == 0 or self.last_eval is None or \
+                self.last_eval["steps"] != c.steps:
+            if not stop.requested and cfg.evaluation_samples:
+                self.run_eval()
+                self._note_best()
+        c.wall_time = self.elapsed()
+        self.save()
+        self.scalars.close()
+        from .report import write_report
+        write_report(self.run_dir)
+
+    def _result(self) -> dict[str, Any]:
+        c = self.counters
         return {"stop_reason": c.stop_reason, "steps": c.steps, "episodes": c.episodes,
                 "updates": c.updates, "wall_time": c.wall_time, "eval_time": c.eval_time,
                 "last_eval": self.last_eval}
