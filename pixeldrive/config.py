@@ -189,6 +189,14 @@ class TD3Config(_Strict):
     policy_delay: int = Field(2, ge=1)
 
 
+class DistributedConfig(_Strict):
+    """`pixeldrive train --workers N`: env actors on Ray and one learner (pixeldrive.distributed)."""
+
+    workers: int = Field(0, ge=0, le=1024)  # env actors; 0: the one-process trainer
+    publish_interval: int = Field(50, ge=1)  # learner updates between two weight publishes
+    segment_steps: int = Field(64, ge=1, le=10_000)  # env steps an actor sends at once
+
+
 class TrainConfig(_Strict):
     algorithm: Literal[tuple(ALGORITHMS)]  # type: ignore[valid-type]  # agents/registry.py
     env: EnvConfig = Field(default_factory=EnvConfig)
@@ -228,6 +236,7 @@ class TrainConfig(_Strict):
     num_threads: int | None = Field(None, ge=1, le=256)  # torch CPU threads (None: torch's own)
     tensorboard: bool = True  # TensorBoard event files in the run folder (pixeldrive.scalars)
     wandb: str | None = None  # a W&B project to log the same scalars to (needs wandb)
+    distributed: DistributedConfig = Field(default_factory=DistributedConfig)
 
     @property
     def discrete(self) -> bool:
