@@ -67,6 +67,18 @@ def device_arg(value: str) -> str:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def workers_arg(value: str) -> int:
+    """`--workers N`: a whole number of env actors, 0 or more (argparse type)."""
+    try:
+        n = int(value)
+    except ValueError:
+        n = -1
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number of env actors (1, 2, ...; "
+                                         f"0 for one process), got {value!r}")
+    return n
+
+
 def set_arg(item: str) -> tuple[str, object]:
     """`--set FIELD=VALUE`: a dotted field name and its value read as YAML."""
     import re

@@ -16,6 +16,7 @@ from .common import (
     set_arg,
     set_threads,
     threads_arg,
+    workers_arg,
 )
 
 
@@ -29,6 +30,8 @@ def _overrides(args: argparse.Namespace) -> dict:
         out["device"] = args.device
     if args.source is not None:
         out["env.source"] = args.source
+    if args.workers is not None:
+        out["distributed.workers"] = args.workers
     for item in args.set or []:
         key, value = set_arg(item)
         out[key] = value
@@ -54,9 +57,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "order (default: the config's seed, 0)")
     p.add_argument("--device", type=device_arg, help="torch device, e.g. cpu or cuda (default: the config's "
                    "device, cpu)")
+    p.add_argument("--workers", type=workers_arg, metavar="N",
+                   help="N env actors on Ray and one learner in this process (needs "
+                   "pip install 'pixeldrive[distributed]'); 0: one process, acting and "
+                   "learning in turn (default: the config's distributed.workers, 0)")
+    p.add_argument("--address", help="the Ray cluster to run the actors on, e.g. "
+                   "ray://HOST:10001 or auto (default: a local Ray with one CPU per actor)")
     p.add_argument("--run-dir", help="run folder (default: runs/<time>-<algorithm>)")
     p.add_argument("--resume", metavar="RUN", help="continue the run in this folder from its "
-                   "latest checkpoint, with its own config (--steps and --device may change)")
+                   "latest checkpoint, with its own config (--steps, --device and --workers "
+                   "may change)")
     p.add_argument("--set", action="append", metavar="FIELD=VALUE",
                    help="override any config field, e.g. --set replay_memory.memory_size=50000")
     p.set_defaults(func=run_train)
@@ -213,19 +223,36 @@ def run_train(args: argparse.Namespace) -> int:
                                           ("--run-dir", args.run_dir)) if value is not None]
         if given:  # each would be ignored: say so rather than resume something else
             raise ValueError(f"--resume continues a run with its own config; drop "
-                             f"{', '.join(given)} (only --steps and --device may change)")
-        over = {k: v for k, v in _overrides(args).items() if k in ("total_steps", "device")}
+                             f"{', '.join(given)} (only --steps, --device and --workers may "
+                             "change)")
+        over = {k: v for k, v in _overrides(args).items()
+                if k in ("total_steps", "device", "distributed.workers")}
         if over:
             cfg = apply_overrides(cfg.model_dump(mode="json"), str(run_dir / "config.yaml"), over)
     else:
         cfg = load_config(args.config or DEFAULT_PRESET, _overrides(args))
         run_dir = Path(args.run_dir or f"runs/{time.strftime('%Y%m%d-%H%M%S')}-{cfg.algorithm}")
+    workers = cfg.distributed.workers
+    if args.address and not workers:
+        raise ValueError("--address names a Ray cluster for env actors: give --workers N too")
     bar, show = progress_printer()
-    trainer = Trainer(cfg, run_dir, resume=bool(args.resume), progress=show)
+    if workers:
+        from ..distributed.learner import DistributedTrainer
+
+        trainer = DistributedTrainer(cfg, run_dir, resume=bool(args.resume), progress=show,
+                                     address=args.address)
+    else:
+        trainer = Trainer(cfg, run_dir, resume=bool(args.resume), progress=show)
+    actors = f", {workers} env actor{'s' if workers > 1 else ''} on Ray" if workers else ""
     console.print(f"run folder: [bold]{run_dir}[/bold]  ({cfg.algorithm}, {cfg.env.source}, "
-                  f"{cfg.total_steps:,} steps{_encoder_arithmetic(trainer.agent)})")
+                  f"{cfg.total_steps:,} steps{actors}{_encoder_arithmetic(trainer.agent)})")
     with bar:
         result = trainer.train()
+    if workers:
+        wire = trainer.throughput()
+        console.print(f"actors: {wire['bytes_per_transition'] or 0:,.0f} bytes per transition "
+                      f"sent, {wire['publishes']} weight publishes, "
+                      f"{wire['actor_restarts']} actor restarts")
     ev = result["last_eval"] or {}
     console.print(f"stopped ({result['stop_reason']}) after {result['steps']:,} steps, "
                   f"{result['episodes']} episodes, {result['updates']:,} updates, "
