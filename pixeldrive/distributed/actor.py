@@ -44,6 +44,7 @@ class EnvActor:
         self.episodes = -1  # episodes begun
         self.obs: np.ndarray | None = None  # None: the next collect resets
         self.ep_return, self.ep_steps = 0.0, 0
+        self._incoming: tuple[dict[str, Any], dict[str, Any], int] | None = None
 
     def pid(self) -> int:
         return os.getpid()
@@ -51,14 +52,23 @@ class EnvActor:
     def set_weights(self, weights: dict[str, Any], exploration: dict[str, Any],
                     updates: int) -> float:
         """Take the learner's policy weights, its exploration schedule (not its noise stream)
-        and update count; returns the time.time() they were in place."""
+        and update count; returns the time.time() they arrived. The actor runs this in a
+        thread of its own beside `collect` (the pool's `weights` concurrency group), so new
+        weights need not wait for the segments queued before them: they are kept here and
+        put in place before the next env step."""
+        self._incoming = (weights, exploration, int(updates))  # one reference: atomic
+        return time.time()
+
+    def _take_weights(self) -> None:
+        incoming, self._incoming = self._incoming, None
+        if incoming is None:
+            return
+        weights, exploration, self.learner_updates = incoming
         self.agent.policy_module().load_state_dict(weights)
         if "schedule" in exploration:
             state = self.agent.exploration_state()
             state["schedule"] = exploration["schedule"]
             self.agent.load_exploration_state(state)
-        self.learner_updates = int(updates)
-        return time.time()
 
     def _reset(self) -> None:
         cfg = self.cfg
@@ -77,6 +87,7 @@ class EnvActor:
         rec.start(self.obs)
         obs, term, trunc, info = self.obs, False, False, {}
         while len(rec) < steps:
+            self._take_weights()
             action = (agent.random_action() if self.random_start and self.learner_updates == 0
                       else agent.act(obs, explore=True))
             obs, reward, term, trunc, info = self.env.step(action)

@@ -51,7 +51,10 @@ class ActorPool:
     def __init__(self, cfg: TrainConfig, workers: int, random_start: bool,
                  episode_offset: int) -> None:
         self.ray = ray = require_ray()
-        self.remote = ray.remote(num_cpus=1, max_restarts=0)(EnvActor)
+        # set_weights runs in a thread of its own beside collect (EnvActor keeps them apart);
+        # collects run one at a time, in the order asked
+        self.remote = ray.remote(num_cpus=1, max_restarts=0,
+                                 concurrency_groups={"weights": 1})(EnvActor)
         self.cfg, self.workers = cfg, workers
         self.args = (cfg.model_dump(mode="json"), workers, episode_offset, random_start)
         self.handles: list[Any] = [None] * workers
@@ -63,6 +66,8 @@ class ActorPool:
         self.published_updates = -1
         self._acks: dict[Any, float] = {}  # set_weights ref → time.time() of the publish
         self.publish_latencies: list[float] = []  # seconds from publish to weights in place
+        self.publish_seconds: list[float] = []  # the learner's own time per publish
+        self.weight_bytes = 0  # of one publish
         self.bytes_received = self.transitions_received = 0
 
     def _spawn(self, slot: int) -> None:
@@ -93,15 +98,19 @@ class ActorPool:
                 updates: int) -> None:
         """Send the policy's weights to every actor: one object in the store, a reference to
         it for each; the exploration schedule and update count go with them."""
+        started = time.perf_counter()
+        self.weight_bytes = sum(v.numel() * v.element_size() for v in weights.values())
         self._publish = (self.ray.put(weights), exploration, updates)
         self.published_updates = updates
         self._send(range(self.workers))
+        self.publish_seconds.append(time.perf_counter() - started)
 
     def _send(self, slots) -> None:
         ref, exploration, updates = self._publish
         now = time.time()
         for slot in slots:
-            self._acks[self.handles[slot].set_weights.remote(ref, exploration, updates)] = now
+            send = self.handles[slot].set_weights.options(concurrency_group="weights")
+            self._acks[send.remote(ref, exploration, updates)] = now
 
     def _note_acks(self) -> None:
         if not self._acks:
@@ -229,11 +238,18 @@ class DistributedTrainer(Trainer):
         return self._done() is not None
 
     def throughput(self) -> dict[str, Any]:
-        """What crossed the wire this session: bytes per transition, publish latencies."""
+        """What crossed the wire this session: bytes per transition, weight publishes (the
+        learner's time for each, and from publish to the weights in place in an actor)."""
         pool = self.pool
-        n = max(pool.transitions_received, 1) if pool else 1
-        lat = sorted(pool.publish_latencies) if pool else []
-        return {"bytes_per_transition": pool.bytes_received / n if pool else None,
-                "publishes": len(lat), "actor_restarts": pool.restarts if pool else 0,
-                "publish_latency_median_s": lat[len(lat) // 2] if lat else None,
-                "publish_latency_max_s": lat[-1] if lat else None}
+        if pool is None:
+            return {"bytes_per_transition": None, "publishes": 0, "actor_restarts": 0}
+
+        def median(values: list[float]) -> float | None:
+            return sorted(values)[len(values) // 2] if values else None
+        lat = pool.publish_latencies
+        return {"bytes_per_transition": pool.bytes_received / max(pool.transitions_received, 1),
+                "transitions": pool.transitions_received, "publishes": len(pool.publish_seconds),
+                "actor_restarts": pool.restarts, "weight_bytes": pool.weight_bytes,
+                "publish_learner_s_median": median(pool.publish_seconds),
+                "publish_latency_s_median": median(lat),
+                "publish_latency_s_max": max(lat) if lat else None}

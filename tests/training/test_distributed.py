@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -139,20 +140,30 @@ def test_a_two_actor_run_outlives_a_killed_actor_and_resume_continues_it(
     assert wire["bytes_per_transition"] == pytest.approx(56 * 56 * 1.2 + 12)
     assert (run_dir / "checkpoints" / "latest").is_file() and (run_dir / "report.json").is_file()
 
-    # resumed with one actor (--workers may change) for 100 steps more
+    # resumed with one actor (--workers may change) for up to 200 steps more, stopped by a
+    # Ctrl-C after its first episode: it finishes the step, saves and writes the report
     cfg = load_run_config(run_dir)
-    cfg = cfg.model_copy(update={"total_steps": 300, "distributed": cfg.distributed.model_copy(
+    cfg = cfg.model_copy(update={"total_steps": 400, "distributed": cfg.distributed.model_copy(
         update={"workers": 1})})
-    resumed = DistributedTrainer(cfg, run_dir, resume=True)
+
+    def interrupt(row: dict) -> None:
+        if row["kind"] == "episode":
+            os.kill(os.getpid(), signal.SIGINT)
+
+    resumed = DistributedTrainer(cfg, run_dir, resume=True, progress=interrupt)
     assert resumed.counters.steps == 200
     again = resumed.train()
-    assert again["steps"] == 300 and again["episodes"] >= result["episodes"] + 4
-    # a resumed run refills its replay for start_training_at steps before updating again
-    assert again["updates"] == result["updates"] + 1
+    # the one actor's first episode, 20 steps from a fresh reset, ends at step 220
+    assert again["stop_reason"] == "SIGINT" and again["steps"] == 220
+    assert again["episodes"] == result["episodes"] + 1
+    # a resumed run refills its replay for start_training_at (100) steps before updating
+    assert again["updates"] == result["updates"]
+    latest = (run_dir / "checkpoints" / "latest").read_text().strip()
+    assert latest == f"step-{again['steps']:09d}"
     later = _rows(run_dir / "episodes.jsonl")
     assert [e["episode"] for e in later] == list(range(len(later)))
     assert load_run_config(run_dir).distributed.workers == 1
-
+    assert json.loads((run_dir / "report.json").read_text())["steps"] == again["steps"]
 
 def test_workers_without_ray_installed_is_one_line_naming_the_extra(
         monkeypatch: pytest.MonkeyPatch, run_dir: Path, capsys: pytest.CaptureFixture) -> None:
