@@ -72,8 +72,7 @@ class Counters:
 
 def build_agent(cfg: TrainConfig, env, device: str,
                 rng: np.random.Generator | None = None) -> Agent:
-    """The agent of `cfg` for `env`'s spaces; its exploration draws from `rng` (default: the
-    run's own stream)."""
+    """The agent of `cfg` for `env`'s spaces, exploring with `rng` (default: the run's own)."""
     n_actions = int(env.action_space.n) if cfg.discrete else None
     return make_agent(cfg, env.observation_space.shape, n_actions, device,
                       rng if rng is not None else np.random.default_rng([cfg.seed, 1]))
@@ -279,8 +278,7 @@ class Trainer:
                 while self._done() is None and not stop.requested:
                     obs, info = self.env.reset(seed=cfg.seed * 1_000_003 + c.episodes)
                     agent.episode_start()
-                    ep_return, ep_steps, ep_start = 0.0, 0, c.steps
-                    done = False
+                    ep_return, ep_steps, ep_start, done = 0.0, 0, c.steps, False
                     while not done:
                         action = (agent.random_action() if random_start and c.updates == 0
                                   else agent.act(obs, explore=True))
@@ -301,8 +299,7 @@ class Trainer:
 
     # -- the parts of a session every loop shares (pixeldrive.distributed's learner too) -----
     def _begin_session(self) -> bool:
-        """Start this session's clock, scalars and evaluation schedule; returns whether the
-        first actions are uniform random (`strategy.random_start`)."""
+        """Start the session's clock, scalars, evaluations; True: act at random first."""
         cfg, c = self.cfg, self.counters
         self._next_eval = (c.steps // cfg.eval_interval + 1) * cfg.eval_interval \
             if cfg.eval_interval else None
@@ -317,9 +314,8 @@ class Trainer:
         return cfg.strategy.random_start and not (d and d.pretrain_updates)
 
     def _after_step(self, done: bool, stop: StopFlag) -> bool:
-        """The bookkeeping of one env step already in the replay: counters, the update due at
-        this step, scalars, evaluations, progress and the save of a new best. True when the
-        run stops here (a stop request or the step budget)."""
+        """The bookkeeping of an env step in the replay (counters, its update, scalars,
+        evaluations, progress, a new best's save); True when the run stops at it."""
         cfg, c, agent, rm = self.cfg, self.counters, self.agent, self.cfg.replay_memory
         c.steps += 1
         agent.observe_step(done)
@@ -348,22 +344,20 @@ class Trainer:
     def _episode_done(self, ep_return: float, ep_steps: int, steps: int, info: dict,
                       stop: StopFlag) -> None:
         self._end_episode(ep_return, ep_steps, steps, info)
-        # one save for a best and a snapshot at the same step; when the loop ends here
-        # (budget or stop request), the final save in _finish writes it
+        # one save for a best and a snapshot at one step; at the run's end, _finish's save
         if (self._best_pending or self.counters.episodes % self.cfg.snapshot_interval == 0) \
                 and not (self._done() or stop.requested):
             self.save()
 
     def _finish(self, stop: StopFlag) -> None:
-        """The end of every session: the final evaluation (unless stopped by a signal or just
-        evaluated), the final checkpoint and the report."""
+        """Every session's end: the last evaluation (unless due to a signal), save, report."""
         cfg, c = self.cfg, self.counters
         c.stop_reason = stop.requested or self._done() or "interrupted"
-        if cfg.eval_interval == 0 or self.last_eval is None or \
-                self.last_eval["steps"] != c.steps:
-            if not stop.requested and cfg.evaluation_samples:
-                self.run_eval()
-                self._note_best()
+        evaluated = self.last_eval is not None and self.last_eval["steps"] == c.steps
+        if (cfg.eval_interval == 0 or not evaluated) and not stop.requested \
+                and cfg.evaluation_samples:
+            self.run_eval()
+            self._note_best()
         c.wall_time = self.elapsed()
         self.save()
         self.scalars.close()
@@ -372,9 +366,8 @@ class Trainer:
 
     def _result(self) -> dict[str, Any]:
         c = self.counters
-        return {"stop_reason": c.stop_reason, "steps": c.steps, "episodes": c.episodes,
-                "updates": c.updates, "wall_time": c.wall_time, "eval_time": c.eval_time,
-                "last_eval": self.last_eval}
+        return {k: getattr(c, k) for k in ("stop_reason", "steps", "episodes", "updates",
+                                           "wall_time", "eval_time")} | {"last_eval": self.last_eval}
 
     def _end_episode(self, ep_return: float, ep_steps: int, steps: int, info: dict) -> None:
         c = self.counters

@@ -11,6 +11,7 @@ too, on the actor's own private display, once the env factory builds one.
 from __future__ import annotations
 
 import os
+import threading
 import time
 from typing import Any
 
@@ -45,6 +46,7 @@ class EnvActor:
         self.obs: np.ndarray | None = None  # None: the next collect resets
         self.ep_return, self.ep_steps = 0.0, 0
         self._incoming: tuple[dict[str, Any], dict[str, Any], int] | None = None
+        self._lock = threading.Lock()  # set_weights runs in another thread than collect
 
     def pid(self) -> int:
         return os.getpid()
@@ -56,11 +58,13 @@ class EnvActor:
         thread of its own beside `collect` (the pool's `weights` concurrency group), so new
         weights need not wait for the segments queued before them: they are kept here and
         put in place before the next env step."""
-        self._incoming = (weights, exploration, int(updates))  # one reference: atomic
+        with self._lock:
+            self._incoming = (weights, exploration, int(updates))
         return time.time()
 
     def _take_weights(self) -> None:
-        incoming, self._incoming = self._incoming, None
+        with self._lock:
+            incoming, self._incoming = self._incoming, None
         if incoming is None:
             return
         weights, exploration, self.learner_updates = incoming
