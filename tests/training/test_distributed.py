@@ -109,6 +109,7 @@ def _rows(path: Path) -> list[dict]:
     return [json.loads(line) for line in path.read_text().splitlines()]
 
 
+@pytest.mark.timeout(600)  # four actor processes start: minutes on a loaded 2-core machine
 def test_a_two_actor_run_outlives_a_killed_actor_and_resume_continues_it(
         local_ray: None, run_dir: Path) -> None:
     from pixeldrive.distributed.learner import DistributedTrainer
