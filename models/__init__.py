@@ -7,7 +7,7 @@ Observations are ``(B, 4, 128, 128)`` uint8 frame stacks (the encoder divides by
 
 from .builders import build_actor_critic, build_encoder, build_q_network, encoder_factory
 from .encoders import MnihEncoder, StateEncoder, conv_output_size, mnih_min_input_size
-from .heads import ACTION_DIM, ActorHead, CriticHead, DuelingQHead, QHead
+from .heads import ACTION_DIM, ActorHead, BoxActorHead, CriticHead, DuelingQHead, QHead
 from .networks import Actor, ActorCritic, Critic, QNetwork, TwinCritic
 from .utils import count_parameters
 
@@ -16,6 +16,7 @@ __all__ = [
     "Actor",
     "ActorCritic",
     "ActorHead",
+    "BoxActorHead",
     "Critic",
     "CriticHead",
     "DuelingQHead",

@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 from torch import nn
 
 from .encoders import MnihEncoder, StateEncoder, mnih_min_input_size
-from .heads import ACTION_DIM, ActorHead, CriticHead, DuelingQHead, QHead
+from .heads import ACTION_DIM, ActorHead, BoxActorHead, CriticHead, DuelingQHead, QHead
 from .networks import Actor, ActorCritic, Critic, QNetwork, TwinCritic
 
 ObsShape = int | Sequence[int]
@@ -126,6 +126,8 @@ def build_actor_critic(
     critic_batch_norm: bool | None = None,
     precision: str = "fp32",
     brake_releases_throttle: bool = False,
+    action_bounds: tuple[Sequence[float], Sequence[float]] | None = None,
+    critic_state_hidden: Sequence[int] | None = None,
 ) -> ActorCritic:
     """Actor and critic (a ``TwinCritic`` when ``twin``) for DDPG/TD3.
 
@@ -136,26 +138,47 @@ def build_actor_critic(
     the last layer of the actor head (and of the critic head unless ``critic_batch_norm``
     is given). ``brake_releases_throttle`` goes to the actor head. The critic returns
     ``(B, 1)``.
+
+    ``action_bounds`` ``(low, high)``: actions in any box (a ``BoxActorHead``, ``action_dim``
+    taken from it) instead of the car's controls. ``critic_state_hidden``: the critic's own
+    state-trunk sizes (a state observation; the critics then never share the actor's trunk).
     """
-    if action_dim != ACTION_DIM:
+    if action_bounds is not None:
+        action_dim = len(action_bounds[0])
+    elif action_dim != ACTION_DIM:
         raise ValueError(
             f"action_dim must be {ACTION_DIM}: the actor emits (steer, accel, brake), "
-            f"got {action_dim}"
+            f"got {action_dim}; give action_bounds for another box of actions"
         )
     make_encoder = encoder_factory(obs_shape, width, features, state_hidden, precision)
+    make_critic_encoder = make_encoder
+    if critic_state_hidden is not None:
+        if share_encoder:
+            raise ValueError("critic_state_hidden gives the critic its own trunk; it cannot "
+                             "also share the actor's (share_encoder)")
+        make_critic_encoder = encoder_factory(obs_shape, width, features, critic_state_hidden,
+                                              precision)
     actor_encoder = make_encoder()
     n_features = actor_encoder.features
     c_hidden = hidden if critic_hidden == "same" else critic_hidden
     c_bn = batch_norm if critic_batch_norm is None else critic_batch_norm
 
     def critic_encoder() -> nn.Module:
-        return actor_encoder if share_encoder else make_encoder()
+        return actor_encoder if share_encoder else make_critic_encoder()
+
+    c_features = n_features if critic_state_hidden is None else make_critic_encoder().features
 
     def critic_head() -> CriticHead:
-        return CriticHead(n_features, action_dim, hidden=c_hidden, batch_norm=c_bn)
+        return CriticHead(c_features, action_dim, hidden=c_hidden, batch_norm=c_bn)
 
-    actor = Actor(actor_encoder, ActorHead(n_features, hidden=hidden, batch_norm=batch_norm,
-                                           brake_releases_throttle=brake_releases_throttle))
+    head: nn.Module
+    if action_bounds is not None:
+        head = BoxActorHead(n_features, action_bounds[0], action_bounds[1], hidden=hidden,
+                            batch_norm=batch_norm)
+    else:
+        head = ActorHead(n_features, hidden=hidden, batch_norm=batch_norm,
+                         brake_releases_throttle=brake_releases_throttle)
+    actor = Actor(actor_encoder, head)
     critic: Critic | TwinCritic
     if twin:
         encoder1 = critic_encoder()

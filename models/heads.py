@@ -215,3 +215,54 @@ class CriticHead(nn.Module):
         check_batch_norm_batch("CriticHead", self, features, self.batch_norm)
         x = torch.cat([features, action.to(features.dtype)], dim=1)
         return self.out(self.body(x))
+
+
+class BoxActorHead(nn.Module):
+    """Deterministic policy head for any box of actions: ``(B, in_features) -> (B, D)`` in
+    ``[low, high]`` per dimension (tanh scaled onto the box), for gymnasium envs whose
+    actions are not the car's controls (LunarLanderContinuous: 2 engines, BipedalWalker:
+    4 torques). Same layers and small last-layer start as `ActorHead`, so a fresh actor
+    acts near the middle of the box."""
+
+    def __init__(self, features: int, low, high, hidden: int | None = None,
+                 batch_norm: bool = False) -> None:
+        super().__init__()
+        low_t = torch.as_tensor(low, dtype=torch.float32).reshape(-1)
+        high_t = torch.as_tensor(high, dtype=torch.float32).reshape(-1)
+        if low_t.shape != high_t.shape or not bool(torch.all(high_t > low_t)):
+            raise ValueError(f"BoxActorHead: low {low_t.tolist()} and high {high_t.tolist()} "
+                             "must have one bound each per dimension, low < high")
+        if not bool(torch.all(torch.isfinite(low_t) & torch.isfinite(high_t))):
+            raise ValueError("BoxActorHead: the action box must be bounded (finite low/high)")
+        _check_sizes("BoxActorHead", features=features, hidden=hidden)
+        layers: list[nn.Module] = []
+        size = features
+        if hidden is not None:
+            layers.append(nn.Linear(features, hidden))
+            size = hidden
+        if batch_norm:
+            layers.append(nn.BatchNorm1d(size))
+        if hidden is not None:
+            layers.append(nn.ReLU())
+        self.body = nn.Sequential(*layers)
+        self.out = nn.Linear(size, len(low_t))
+        _init_small_uniform(self.out)
+        # buffers: they travel with .to(device) and into the checkpoint
+        self.register_buffer("centre", (high_t + low_t) / 2)
+        self.register_buffer("half_range", (high_t - low_t) / 2)
+        self.in_features = features
+        self.hidden = hidden
+        self.batch_norm = batch_norm
+        self.action_dim = len(low_t)
+        self.brake_releases_throttle = False
+
+    def squash(self, raw: torch.Tensor) -> torch.Tensor:
+        return self.centre + self.half_range * torch.tanh(raw)
+
+    def raw(self, features: torch.Tensor) -> torch.Tensor:
+        check_batch_vectors("BoxActorHead", features, self.in_features, what="features")
+        check_batch_norm_batch("BoxActorHead", self, features, self.batch_norm)
+        return self.out(self.body(features))
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        return self.squash(self.raw(features))

@@ -39,6 +39,10 @@ class DiscreteConfig(_Strict):
     steer: int = Field(13, ge=2, le=64)
     accel: int = Field(9, ge=1, le=32)
     brake: int = Field(9, ge=1, le=32)
+    # a gym: env whose Box actions are not the car's controls (LunarLanderContinuous): this
+    # many evenly spaced levels per dimension, every combination one action (the seed paper
+    # splits each of Lunar Lander's two engines into 5: 25 actions)
+    bins: int = Field(5, ge=2, le=32)
 
     @property
     def n_actions(self) -> int:
@@ -96,7 +100,9 @@ class NetworkConfig(_Strict):
     # ddpg/td3: the actor's throttle is scaled by 1 − brake (and noisy actions capped at it),
     # so braking lifts off the throttle instead of fighting it
     brake_releases_throttle: bool = False
-    state_hidden: tuple[int, int] = (300, 600)
+    # the low-dimensional trunk (obs_type: state, or a gym: env with vector observations):
+    # one Linear+ReLU per size; under `critic`, the critic's own trunk when it differs
+    state_hidden: tuple[int, ...] = Field((300, 600), min_length=1)
     # the pixel encoder's arithmetic: bf16 autocast is 2-3x faster where the CPU has native
     # bf16 (weights stay float32; heads run in float32); auto picks it there, and fp32 where
     # bf16 would be emulated (AVX-512 without avx512_bf16/AMX: 1.5x slower)
@@ -189,6 +195,17 @@ class TD3Config(_Strict):
     policy_delay: int = Field(2, ge=1)
 
 
+class ForkConfig(_Strict):
+    """fork (TD3-FORK): the learned system and reward networks and the forecast's weight."""
+    weight: float = Field(0.5, ge=0.0)  # w on the forecast value in the actor loss (0: TD3)
+    horizon: int = Field(2, ge=1, le=10)  # model steps forecast (the paper's TD3-FORK: 2)
+    # forecast only while the system network's smooth-L1 loss is under this (null: always)
+    threshold: float | None = Field(0.02, gt=0.0)
+    system_hidden: tuple[int, ...] = Field((400, 300), min_length=1)
+    reward_hidden: tuple[int, ...] = Field((256, 256), min_length=1)
+    learning_rate: float = Field(3e-4, gt=0.0, le=1.0)  # both models' Adam
+
+
 class TrainConfig(_Strict):
     algorithm: Literal[tuple(ALGORITHMS)]  # type: ignore[valid-type]  # agents/registry.py
     env: EnvConfig = Field(default_factory=EnvConfig)
@@ -216,8 +233,13 @@ class TrainConfig(_Strict):
     critic_optimizer: OptimizerConfig | None = None  # DDPG/TD3
     loss: Literal["huber", "mse"] = "huber"
     clip_grad_norm: float | None = Field(10.0, gt=0.0)
-    target_score: float | None = None  # stop when the 100-episode mean return reaches it
-    td3: TD3Config = Field(default_factory=TD3Config)
+    # the seed paper's stopping rule: stop (converged) when the mean return of the last
+    # `target_window` episodes reaches it; the run's result says after how many episodes
+    # and env steps
+    target_score: float | None = None
+    target_window: int = Field(100, ge=1, le=10_000)
+    td3: TD3Config = Field(default_factory=TD3Config)  # td3 and fork
+    fork: ForkConfig = Field(default_factory=ForkConfig)
     # ddpg/td3: adds w·mean(relu(|u| − 3)²) over the actor's pre-squash outputs u to its loss,
     # so the policy cannot drift deep into tanh/sigmoid saturation, where no gradient of Q
     # reaches it any more and it stays at full lock or a pedal's end
@@ -254,6 +276,8 @@ class TrainConfig(_Strict):
         if self.env.obs_type == "pixels" and self.env.size < MIN_PIXEL_SIZE:
             fail("env.size", f"{self.env.size}px frames are smaller than the CNN's receptive "
                  f"field; use at least {MIN_PIXEL_SIZE}")
+        if any(h < 1 for h in self.network.state_hidden):
+            fail("network.state_hidden", "every layer needs at least 1 unit")
         if self.env.obs_type == "state" and self.env.source != "sim":
             fail("env.obs_type", "the state observation exists only for the built-in sim")
         if self.env.reward != "torcs" and self.env.source != "sim":

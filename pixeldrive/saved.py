@@ -35,7 +35,7 @@ def load_agent(name_or_path: str, device: str = "cpu") -> tuple[TrainConfig, Age
     meta = read_meta(ckpt)
     cfg = checkpoint_config(ckpt, meta).model_copy(update={"device": device})
     agent = make_agent(cfg, tuple(meta["obs_shape"]), meta.get("n_actions"), device,
-                       np.random.default_rng(0))
+                       np.random.default_rng(0), action_bounds=meta.get("action_bounds"))
     only = meta.get("policy_only")
     if only is not None and only not in agent.modules():
         raise CheckpointError(f"{ckpt / 'meta.json'}: field `policy_only` is {only!r}, not one "

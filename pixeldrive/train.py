@@ -44,7 +44,7 @@ from .checkpoint import (
 )
 from .config import TrainConfig, check_device, dump_config
 from .demos import cloning_memory, learn_from_demonstrations
-from .envs.factory import make_env
+from .envs.factory import action_bounds, make_env
 from .envs.wrappers import mirror_action
 from .evaluate import eval_rank, evaluate
 from .fileio import atomic_write_text, truncate_jsonl
@@ -65,23 +65,28 @@ class Counters:
     eval_time: float = 0.0  # the part of wall_time spent in evaluations
     best_mean100: float = float("-inf")
     best_eval: list[float] | None = None  # `eval_rank` of `best`
-    returns: list[float] = field(default_factory=list)  # the last 100 episode returns
+    returns: list[float] = field(default_factory=list)  # the last episode returns (a window)
     demo_steps: int = 0  # demonstrated transitions learned from (not env steps)
     stop_reason: str | None = None
+    # where the mean of the last target_window returns first reached target_score
+    converged: dict[str, int] | None = None
 
 
 def build_agent(cfg: TrainConfig, env, device: str) -> Agent:
     n_actions = int(env.action_space.n) if cfg.discrete else None
     return make_agent(cfg, env.observation_space.shape, n_actions, device,
-                      np.random.default_rng([cfg.seed, 1]))
+                      np.random.default_rng([cfg.seed, 1]),
+                      None if cfg.discrete else action_bounds(env.action_space))
 
 
 class Trainer:
     """Runs one training run in `run_dir`; see the module docstring for the layout."""
 
     def __init__(self, cfg: TrainConfig, run_dir: Path, resume: bool = False,
-                 progress: Callable[[dict[str, Any]], None] | None = None) -> None:
+                 progress: Callable[[dict[str, Any]], None] | None = None,
+                 report: bool = True) -> None:
         self.cfg, self.run_dir = cfg, Path(run_dir)
+        self.report = report  # report.json/png at the end (a tuning trial needs neither)
         self.progress = progress
         torch.manual_seed(cfg.seed)
         if cfg.num_threads:
@@ -138,10 +143,12 @@ class Trainer:
             "config": self.cfg.model_dump(mode="json"),
             "obs_shape": list(self.env.observation_space.shape),
             "n_actions": int(self.env.action_space.n) if self.cfg.discrete else None,
+            "action_bounds": getattr(self.agent, "action_bounds", None),
             "counters": {"steps": c.steps, "episodes": c.episodes, "updates": c.updates,
                          "wall_time": c.wall_time, "eval_time": c.eval_time,
                          "best_mean100": c.best_mean100, "best_eval": c.best_eval,
-                         "returns": c.returns[-100:], "demo_steps": c.demo_steps},
+                         "returns": c.returns[-self._window:], "demo_steps": c.demo_steps,
+                         "converged": c.converged},
             "agent_updates": self.agent.updates,
             "exploration": self.agent.exploration_state(),
             "rng": {"replay": self.replay._rng.bit_generator.state},
@@ -181,7 +188,8 @@ class Trainer:
                                  eval_time=c.get("eval_time", 0.0),
                                  best_mean100=c["best_mean100"], best_eval=c.get("best_eval"),
                                  returns=list(c["returns"]),
-                                 demo_steps=c.get("demo_steps", 0))
+                                 demo_steps=c.get("demo_steps", 0),
+                                 converged=c.get("converged"))
         self.last_eval = meta.get("last_eval")
         self.start_training_at = self.counters.steps + self.cfg.start_training_at
         episodes, steps = self.counters.episodes, self.counters.steps
@@ -250,8 +258,7 @@ class Trainer:
             return "total_steps"
         if c.episodes >= cfg.num_episodes:
             return "num_episodes"
-        if (cfg.target_score is not None and len(c.returns) >= 100
-                and float(np.mean(c.returns[-100:])) >= cfg.target_score):
+        if c.converged is not None:
             return "target_score"
         return None
 
@@ -339,19 +346,32 @@ class Trainer:
                 c.wall_time = self.elapsed()
                 self.save()
                 self.scalars.close()
-                from .report import write_report
-                write_report(self.run_dir)
+                if self.report:
+                    from .report import write_report
+                    write_report(self.run_dir)
         return {"stop_reason": c.stop_reason, "steps": c.steps, "episodes": c.episodes,
                 "updates": c.updates, "wall_time": c.wall_time, "eval_time": c.eval_time,
-                "last_eval": self.last_eval}
+                "last_eval": self.last_eval, "converged": c.converged}
+
+    @property
+    def _window(self) -> int:
+        """Episode returns kept: the last 100 (mean100) or the stopping rule's window."""
+        return max(100, self.cfg.target_window)
 
     def _end_episode(self, ep_return: float, ep_steps: int, steps: int, info: dict) -> None:
-        c = self.counters
-        c.returns = (c.returns + [ep_return])[-100:]
-        mean100 = float(np.mean(c.returns))
+        c, cfg = self.counters, self.cfg
+        c.returns = (c.returns + [ep_return])[-self._window:]
+        mean100 = float(np.mean(c.returns[-100:]))
         c.best_mean100 = max(c.best_mean100, mean100)
+        window = c.returns[-cfg.target_window:]
+        if (cfg.target_score is not None and c.converged is None
+                and len(window) >= cfg.target_window
+                and float(np.mean(window)) >= cfg.target_score):
+            # counted with this episode: the seed's "episodes until convergence"
+            c.converged = {"episodes": c.episodes + 1, "steps": c.steps}
         row = {"episode": c.episodes, "steps": c.steps, "episode_steps": ep_steps,
                "return": ep_return, "mean100": mean100,
+               "mean_window": float(np.mean(window)),
                "exploration": self.agent.exploration_value,
                "progress": info.get("laps_done"), "track_seed": info.get("track_seed"),
                "termination": info.get("termination"), "updates": c.updates,

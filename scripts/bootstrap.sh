@@ -52,5 +52,11 @@ if ! .venv/bin/python -c "import torch, sys; sys.exit(torch.__version__.split('+
   pip_install "torch==$TORCH_VERSION"
 fi
 echo "bootstrap: installing pixeldrive[dev]"
+# the dev extra has gymnasium[box2d]: Box2D ships wheels, and where pip must build it from
+# source it needs swig (from pip) and a C++ compiler
+if ! .venv/bin/python -c "import Box2D" 2>/dev/null && ! command -v swig >/dev/null 2>&1; then
+  pip_install swig
+fi
+export PATH="$PWD/.venv/bin:$PATH"  # where pip's swig lands, for the Box2D build
 pip_install -e ".[dev]"
 echo "bootstrap: done (.venv/bin/pixeldrive --help)"

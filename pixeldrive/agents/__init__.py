@@ -1,4 +1,4 @@
-"""Agents: DQN (plain, Double, Dueling Double), DDPG and TD3, with shared replay and exploration.
+"""Agents: DQN (plain, Double, Dueling Double), DDPG, TD3 and TD3-FORK, with shared replay and exploration.
 
 The agent classes load on first use, so `agents.registry` (what `config.py` validates against)
 imports without torch."""
@@ -39,11 +39,14 @@ def make_agent(
     n_actions: int | None = None,
     device: str | torch.device = "cpu",
     rng: np.random.Generator | None = None,
+    action_bounds: tuple[list[float], list[float]] | None = None,
 ) -> Agent:
-    """The agent a config asks for; `n_actions` is required by the discrete (DQN) family."""
+    """The agent a config asks for; `n_actions` is required by the discrete (DQN) family;
+    `action_bounds` (low, high) gives a continuous agent a box of actions other than the car's
+    controls (a gym: env's)."""
     spec = algorithm(cfg.algorithm)
     if spec.discrete:
         if n_actions is None:
             raise ValueError(f"{cfg.algorithm} needs a discrete action count")
         return spec.agent_class()(cfg, obs_shape, n_actions, device, rng)
-    return spec.agent_class()(cfg, obs_shape, device, rng)
+    return spec.agent_class()(cfg, obs_shape, device, rng, action_bounds=action_bounds)

@@ -53,10 +53,27 @@ class DDPGAgent(Agent):
         obs_shape: tuple[int, ...],
         device: str | torch.device = "cpu",
         rng: np.random.Generator | None = None,
+        action_bounds: tuple[list[float], list[float]] | None = None,
     ):
         super().__init__(cfg, obs_shape, device, rng or np.random.default_rng(cfg.seed))
         net = cfg.network
         critic = cfg.critic
+        # None: the car's (steer, accel, brake); else a gym: env's box (its own actor head)
+        self.action_bounds = action_bounds
+        if action_bounds is None:
+            self.action_low, self.action_high = ACTION_LOW, ACTION_HIGH
+        else:
+            self.action_low = np.asarray(action_bounds[0], np.float32)
+            self.action_high = np.asarray(action_bounds[1], np.float32)
+            s = cfg.strategy
+            for name, value in (("network.brake_releases_throttle", net.brake_releases_throttle),
+                                ("strategy.random_brake", s.random_brake),
+                                ("strategy.brake_pulse", s.brake_pulse)):
+                if value:
+                    raise ValueError(f"{name}: the env's actions are not the car's controls "
+                                     f"(a box of {len(self.action_low)}); it has no brake")
+        own_critic_trunk = (len(obs_shape) == 1 and not net.share_encoder
+                            and critic.state_hidden != net.state_hidden)
         self.ac = build_actor_critic(
             obs_shape,
             share_encoder=net.share_encoder,
@@ -70,6 +87,8 @@ class DDPGAgent(Agent):
             critic_batch_norm=critic.batch_norm,
             precision=resolve_precision(net.precision, device),
             brake_releases_throttle=net.brake_releases_throttle,
+            action_bounds=action_bounds,
+            critic_state_hidden=critic.state_hidden if own_critic_trunk else None,
         ).to(self.device)
         self.target = deepcopy(self.ac)
         self.target.requires_grad_(False)
@@ -79,9 +98,10 @@ class DDPGAgent(Agent):
         self.critic_optimizer = make_optimizer(self.ac.critic_parameters(), opts["critic"])
         s = cfg.strategy
         noise = (
-            OrnsteinUhlenbeckNoise(s.theta, s.mu, s.sigma, s.dt, rng=self.rng)
+            OrnsteinUhlenbeckNoise(s.theta, s.mu, s.sigma, s.dt, size=len(self.action_low),
+                                   rng=self.rng)
             if s.method == "ornstein_uhlenbeck"
-            else GaussianNoise(s.sigma, rng=self.rng)
+            else GaussianNoise(s.sigma, size=len(self.action_low), rng=self.rng)
         )
         schedule = EpsilonSchedule(
             s.epsilon,
@@ -93,8 +113,8 @@ class DDPGAgent(Agent):
         )
         pulses = (None if s.brake_pulse is None
                   else BrakePulses(s.brake_pulse, s.brake_pulse_steps, rng=self.rng))
-        self.explorer = NoisyContinuousExploration(noise, schedule, ACTION_LOW, ACTION_HIGH,
-                                                   pulses)
+        self.explorer = NoisyContinuousExploration(noise, schedule, self.action_low,
+                                                   self.action_high, pulses)
         self._bc_optimizer: torch.optim.Optimizer | None = None
         # set by the trainer with demonstrations.bc_weight: batches of demonstrations whose
         # controls the actor keeps imitating during RL
@@ -125,7 +145,7 @@ class DDPGAgent(Agent):
         """Uniform controls; with `strategy.random_brake` P the brake is pressed (uniformly)
         with probability P and released otherwise: uniform brakes stop a car that uniform
         throttle drives, and a critic that only sees a standing car learns nothing."""
-        a = self.rng.uniform(ACTION_LOW, ACTION_HIGH).astype(np.float32)
+        a = self.rng.uniform(self.action_low, self.action_high).astype(np.float32)
         p = self.cfg.strategy.random_brake
         if p is not None and self.rng.random() >= p:
             a[BRAKE] = 0.0
@@ -175,6 +195,10 @@ class DDPGAgent(Agent):
 
     def _actor_due(self) -> bool:
         return True
+
+    def _forecast_actor_loss(self, obs: torch.Tensor) -> torch.Tensor | None:
+        """A look-ahead term for the actor loss (FORK's); plain DDPG and TD3 have none."""
+        return None
 
     def pretrain_update(self, batch: Batch, margin: float, td: bool = True) -> dict[str, float]:
         """A critic step on the demonstrated transitions, then behaviour cloning of the actor.
@@ -227,6 +251,9 @@ class DDPGAgent(Agent):
             # like the Q term, never through a shared encoder (the actor optimizer leaves it out)
             bc = nn.functional.mse_loss(ac.actor(d_obs, detach_features=ac.shares_encoder), d_act)
             loss = -q.mean() / q.abs().mean().detach().clamp_min(1e-6) + self.bc_weight * bc
+        forecast = self._forecast_actor_loss(obs)
+        if forecast is not None:
+            loss = loss + forecast
         if self.cfg.saturation_penalty:
             loss = loss + self.cfg.saturation_penalty * saturation(raw)
         clip_and_step(loss, self.actor_optimizer, ac.actor_parameters(), self.cfg.clip_grad_norm)

@@ -52,6 +52,7 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {spec.name: spec for spec in (
                   presets=("ddpg-state",)),
     AlgorithmSpec("td3", "td3:TD3Agent", discrete=False, rules=ACTOR_CRITIC,
                   presets=("td3-imitation",)),
+    AlgorithmSpec("fork", "fork:FORKAgent", discrete=False, rules=ACTOR_CRITIC),
 )}
 
 # the presets, each algorithm's own first, then the variants, in the table's order

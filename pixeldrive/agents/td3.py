@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import torch
 
-from pixeldrive.actuation import ACTION_HIGH, ACTION_LOW
 from pixeldrive.models.heads import limit_throttle
 
 from .base import td_loss
@@ -25,8 +24,8 @@ class TD3Agent(DDPGAgent):
         next_a = t.actor.act_from_features(actor_f)
         # target policy smoothing: clipped noise on the target action
         noise = (torch.randn_like(next_a) * p.policy_noise).clamp(-p.noise_clip, p.noise_clip)
-        low = torch.as_tensor(ACTION_LOW, device=next_a.device)
-        high = torch.as_tensor(ACTION_HIGH, device=next_a.device)
+        low = torch.as_tensor(self.action_low, device=next_a.device)
+        high = torch.as_tensor(self.action_high, device=next_a.device)
         next_a = torch.max(torch.min(next_a + noise, high), low)
         if self.cfg.network.brake_releases_throttle:
             next_a = limit_throttle(next_a)

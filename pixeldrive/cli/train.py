@@ -230,6 +230,11 @@ def run_train(args: argparse.Namespace) -> int:
     console.print(f"stopped ({result['stop_reason']}) after {result['steps']:,} steps, "
                   f"{result['episodes']} episodes, {result['updates']:,} updates, "
                   f"{result['wall_time'] / 60:.1f} min ({result['eval_time'] / 60:.1f} of them evaluating)")
+    if result["converged"]:
+        conv = result["converged"]
+        console.print(f"converged: the mean of the last {cfg.target_window} returns reached "
+                      f"{cfg.target_score:g} after {conv['episodes']} episodes, "
+                      f"{conv['steps']:,} env steps")
     if ev:
         pace = (f", {ev['speed_vs_expert']:.2f}x the expert's speed"
                 if ev.get("speed_vs_expert") is not None else "")

@@ -1,15 +1,17 @@
-"""Build the env a training config describes: the sim, or any gymnasium env with images."""
+"""Build the env a training config describes: the sim, or any gymnasium env: images go through
+`PixelPreprocess`, vectors (LunarLander, BipedalWalker) reach the agent as they are."""
 
 from __future__ import annotations
 
 import gymnasium as gym
+import numpy as np
 from gymnasium import spaces
 
 from ..config import EnvConfig
 from ..sim.seeds import parse_seed_list
 from .preprocess import PixelPreprocess
 from .race import RaceEnv
-from .wrappers import DiscretizeControls
+from .wrappers import DiscretizeBox, DiscretizeControls
 
 
 def make_env(cfg: EnvConfig, discrete: bool, max_steps: int, evaluation: bool = False,
@@ -46,17 +48,45 @@ def make_env(cfg: EnvConfig, discrete: bool, max_steps: int, evaluation: bool = 
         except gym.error.Error as exc:
             raise ValueError(f"env.source {cfg.source!r}: gymnasium cannot make {env_id!r}: "
                              f"{exc}") from None
-        env = PixelPreprocess(inner, cfg.size, cfg.stack)
+        env = inner if is_vector_space(inner.observation_space) else PixelPreprocess(
+            inner, cfg.size, cfg.stack)
+    space = env.action_space
     if discrete:
-        space = env.action_space
         if isinstance(space, spaces.Discrete):
             return env
-        if not (isinstance(space, spaces.Box) and space.shape == (3,)):
-            raise ValueError(f"env.source {cfg.source!r}: a discrete agent needs a Discrete or "
-                             f"a (steer, accel, brake) Box action space, got {space}")
-        d = cfg.discrete
-        return DiscretizeControls(env, d.steer, d.accel, d.brake)
-    if not (isinstance(env.action_space, spaces.Box) and env.action_space.shape == (3,)):
-        raise ValueError(f"env.source {cfg.source!r}: DDPG/TD3 need a (steer, accel, brake) Box "
-                         f"action space, got {env.action_space}")
+        if is_controls_space(space):
+            d = cfg.discrete
+            return DiscretizeControls(env, d.steer, d.accel, d.brake)
+        if is_bounded_box(space):
+            return DiscretizeBox(env, cfg.discrete.bins)
+        raise ValueError(f"env.source {cfg.source!r}: a discrete agent needs a Discrete or a "
+                         f"bounded 1-D Box action space, got {space}")
+    if not is_bounded_box(space):
+        raise ValueError(f"env.source {cfg.source!r}: ddpg/td3/fork need a bounded 1-D Box "
+                         f"action space, got {space} (a DQN-family algorithm takes Discrete)")
     return env
+
+
+def is_vector_space(space: gym.Space) -> bool:
+    """A flat float Box: a state vector for the MLP trunk, not an image."""
+    return isinstance(space, spaces.Box) and len(space.shape) == 1 and space.dtype != np.uint8
+
+
+def is_bounded_box(space: gym.Space) -> bool:
+    return (isinstance(space, spaces.Box) and len(space.shape) == 1
+            and bool(np.all(np.isfinite(space.low)) and np.all(np.isfinite(space.high))))
+
+
+def is_controls_space(space: gym.Space) -> bool:
+    """The car's (steer, accel, brake) box, as the sim and CarRacing have it."""
+    from pixeldrive.actuation import ACTION_HIGH, ACTION_LOW
+
+    return (isinstance(space, spaces.Box) and space.shape == (3,)
+            and np.allclose(space.low, ACTION_LOW) and np.allclose(space.high, ACTION_HIGH))
+
+
+def action_bounds(space: gym.Space) -> tuple[list[float], list[float]] | None:
+    """The box a continuous agent acts in, or None for the car's controls (its own head)."""
+    if is_controls_space(space):
+        return None
+    return [float(v) for v in space.low], [float(v) for v in space.high]

@@ -1,4 +1,5 @@
-"""Action wrappers: `Discretize1053` (and any other grid of steer × accel × brake levels), and
+"""Action wrappers: `Discretize1053` (and any other grid of steer × accel × brake levels),
+`DiscretizeBox` (a grid over any bounded box of actions, for gym: envs), and
 `ControlDisturbance` (noise injected into executed controls while recording demonstrations)."""
 
 from __future__ import annotations
@@ -30,6 +31,33 @@ def control_table(n_steer: int, n_accel: int, n_brake: int) -> np.ndarray:
     `DiscretizeControls`' index order."""
     s, a, b = np.meshgrid(*control_levels(n_steer, n_accel, n_brake), indexing="ij")
     return np.stack([s.ravel(), a.ravel(), b.ravel()], axis=1).astype(np.float32)
+
+
+class DiscretizeBox(gym.ActionWrapper):
+    """`Discrete(bins ** D)` over a D-dimensional bounded Box: `bins` evenly spaced levels
+    from low to high per dimension (bounds included), every combination one action. Index
+    order: the last dimension varies fastest, so index 0 is `low` and the last is `high`.
+    The seed paper's Lunar Lander discretisation is `bins=5` on the two engines: 25 actions."""
+
+    def __init__(self, env: gym.Env, bins: int = 5) -> None:
+        super().__init__(env)
+        space = env.action_space
+        if not (isinstance(space, spaces.Box) and len(space.shape) == 1
+                and np.all(np.isfinite(space.low)) and np.all(np.isfinite(space.high))):
+            raise ValueError(f"DiscretizeBox needs a bounded 1-D Box action space, got {space}")
+        if bins < 2:
+            raise ValueError(f"bins must be at least 2, got {bins}")
+        levels = [np.linspace(lo, hi, bins, dtype=np.float32)
+                  for lo, hi in zip(space.low, space.high, strict=True)]
+        grids = np.meshgrid(*levels, indexing="ij")
+        self.table = np.stack([g.ravel() for g in grids], axis=1).astype(space.dtype)
+        self.action_space = spaces.Discrete(len(self.table))
+
+    def action(self, action: int) -> np.ndarray:
+        index = int(action)
+        if not 0 <= index < len(self.table):
+            raise ValueError(f"discrete action must be in [0, {len(self.table)}), got {action!r}")
+        return self.table[index].copy()
 
 
 class DiscretizeControls(gym.ActionWrapper):
