@@ -16,7 +16,7 @@ from pixeldrive.capture import CaptureError
 from .. import __version__
 from .common import console
 
-COMMANDS = ["sim", "train", "play", "data", "window"]
+COMMANDS = ["sim", "train", "tune", "play", "data", "window"]
 
 EPILOG = """\
 first steps:
