@@ -105,6 +105,22 @@ def limit_throttle(actions: torch.Tensor) -> torch.Tensor:
     return torch.cat([actions[:, :ACCEL], capped, actions[:, BRAKE:]], dim=1)
 
 
+def head_body(features: int, hidden: int | None, batch_norm: bool
+               ) -> tuple[nn.Sequential, int]:
+    """An actor or critic head's layers before its output: ``features -> hidden`` (ReLU), with a
+    BatchNorm1d before the ReLU (or on the input when ``hidden`` is None); and their width."""
+    layers: list[nn.Module] = []
+    size = features
+    if hidden is not None:
+        layers.append(nn.Linear(features, hidden))
+        size = hidden
+    if batch_norm:
+        layers.append(nn.BatchNorm1d(size))
+    if hidden is not None:
+        layers.append(nn.ReLU())
+    return nn.Sequential(*layers), size
+
+
 class ActorHead(nn.Module):
     """Deterministic policy head: ``(B, in_features) -> (B, 3)`` = (steer, accel, brake).
 
@@ -133,16 +149,7 @@ class ActorHead(nn.Module):
         if not (-1 < steer0 < 1 and 0 < accel0 < 1 and 0 < brake0 < 1):
             raise ValueError(f"ActorHead initial_action must lie inside the action ranges "
                              f"(open intervals), got {initial_action}")
-        layers: list[nn.Module] = []
-        size = features
-        if hidden is not None:
-            layers.append(nn.Linear(features, hidden))
-            size = hidden
-        if batch_norm:
-            layers.append(nn.BatchNorm1d(size))
-        if hidden is not None:
-            layers.append(nn.ReLU())
-        self.body = nn.Sequential(*layers)
+        self.body, size = head_body(features, hidden, batch_norm)
         self.out = nn.Linear(size, ACTION_DIM)
         _init_small_uniform(self.out)
         with torch.no_grad():
@@ -191,16 +198,7 @@ class CriticHead(nn.Module):
     ) -> None:
         super().__init__()
         _check_sizes("CriticHead", features=features, action_dim=action_dim, hidden=hidden)
-        size = features + action_dim
-        layers: list[nn.Module] = []
-        if hidden is not None:
-            layers.append(nn.Linear(size, hidden))
-            size = hidden
-        if batch_norm:
-            layers.append(nn.BatchNorm1d(size))
-        if hidden is not None:
-            layers.append(nn.ReLU())
-        self.body = nn.Sequential(*layers)
+        self.body, size = head_body(features + action_dim, hidden, batch_norm)
         self.out = nn.Linear(size, 1)
         _init_small_uniform(self.out)
         self.in_features = features
@@ -235,16 +233,7 @@ class BoxActorHead(nn.Module):
         if not bool(torch.all(torch.isfinite(low_t) & torch.isfinite(high_t))):
             raise ValueError("BoxActorHead: the action box must be bounded (finite low/high)")
         _check_sizes("BoxActorHead", features=features, hidden=hidden)
-        layers: list[nn.Module] = []
-        size = features
-        if hidden is not None:
-            layers.append(nn.Linear(features, hidden))
-            size = hidden
-        if batch_norm:
-            layers.append(nn.BatchNorm1d(size))
-        if hidden is not None:
-            layers.append(nn.ReLU())
-        self.body = nn.Sequential(*layers)
+        self.body, size = head_body(features, hidden, batch_norm)
         self.out = nn.Linear(size, len(low_t))
         _init_small_uniform(self.out)
         # buffers: they travel with .to(device) and into the checkpoint

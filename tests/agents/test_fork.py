@@ -26,7 +26,7 @@ def config(algorithm: str = "fork", **fork) -> TrainConfig:
         "strategy": {"method": "gaussian", "sigma": 0.1},
         "td3": {"policy_delay": 1},
         "actor_optimizer": {"optimizer": "sgd", "learning_rate": 0.1},
-        "critic_optimizer": {"optimizer": "sgd", "learning_rate": 0.0},
+        "critic_optimizer": {"optimizer": "sgd", "learning_rate": 1e-9},
         "fork": {"system_hidden": [8], "reward_hidden": [8], **fork}}, "<fork test config>")
 
 
