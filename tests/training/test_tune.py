@@ -75,6 +75,17 @@ def trial_states(db: Path) -> list[str]:
         return []
 
 
+def running_has_heartbeat(db: Path) -> bool:
+    """Whether the RUNNING trial has written a heartbeat: only a trial with one can go stale
+    (Optuna never fails a trial that died before its first heartbeat)."""
+    try:
+        with sqlite3.connect(db, timeout=5) as con:
+            return con.execute("SELECT COUNT(*) FROM trials t JOIN trial_heartbeats h ON "
+                               "h.trial_id = t.trial_id WHERE t.state = 'RUNNING'").fetchone()[0] > 0
+    except sqlite3.OperationalError:
+        return False
+
+
 def tune(space: Path, run_dir: Path) -> subprocess.Popen:
     env = {**os.environ, "PYTHONWARNINGS": "ignore"}
     return subprocess.Popen([sys.executable, "-m", "pixeldrive", "tune", str(space),
@@ -90,7 +101,7 @@ def test_a_study_killed_mid_trial_resumes_shared_by_two_processes(tmp_path: Path
     while time.monotonic() < deadline and first.poll() is None:
         states = trial_states(db)
         if "COMPLETE" in states or "PRUNED" in states:
-            if states[-1] == "RUNNING":
+            if states[-1] == "RUNNING" and running_has_heartbeat(db):
                 break
         time.sleep(0.05)
     assert first.poll() is None, first.communicate()
