@@ -38,7 +38,7 @@ strategy:
   method: gaussian
   sigma: [0.2, 0.2, 0.1]
   min_epsilon: 0.1
-actor_optimizer: {optimizer: adam, learning_rate: 0.001}
+actor_optimizer: {optimizer: adam, learning_rate: 0.0003}
 critic_optimizer: {optimizer: adam, learning_rate: 0.0003}
 loss: mse
 soft_target_update_rate: 0.005
