@@ -38,6 +38,10 @@ def test_training_is_half_mirrored() -> None:
 @pytest.mark.parametrize("preset", PRESETS)
 def test_every_preset_trains_on_training_and_chooses_best_on_validation(preset: str) -> None:
     cfg = load_config(preset)
+    if cfg.env.source != "sim" or cfg.evaluation_samples == 0:
+        # a gym env's or a screen game's preset: no sim tracks to train or choose best on
+        assert cfg.env.source != "sim" or cfg.total_steps == 0, preset
+        return
     assert cfg.env.track_seeds == TRAINING.seeds
     assert cfg.env.eval_track_seeds == VALIDATION.seeds
     # one evaluation drives every validation track once

@@ -61,7 +61,7 @@ def test_train_eval_report_on_a_gym_source(tmp_path: Path, config_file: Path, ca
     assert "already holds a run" in capsys.readouterr().err
     assert main(["train", "--resume", str(run), "--set", "seed=4"]) == 2
     assert main(["train", "--resume", str(run), "--seed", "4", "--source", "sim"]) == 2
-    assert "drop --seed, --source (only --steps and --device may change)" in capsys.readouterr().err
+    assert "drop --seed, --source (only --steps, --device and --workers may change)" in capsys.readouterr().err
     assert main(["train", "--resume", str(run), "--steps", "-5"]) == 2
     assert "config.yaml with the override total_steps=-5: field `total_steps`" in capsys.readouterr().err
     assert main(["train", "--resume", str(run), "--steps", "160"]) == 0
