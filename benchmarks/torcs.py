@@ -149,7 +149,7 @@ def main() -> None:
     if baseline is None:
         baseline = [] if policy == "full-throttle" or args.robot_only else drive_on[:3]
     if args.checkpoint:
-        from pixeldrive.policy import resolve
+        from pixeldrive.saved import resolve
 
         from pixeldrive.checkpoint import CheckpointError
 

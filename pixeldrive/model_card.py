@@ -157,13 +157,15 @@ def model_card(cfg: TrainConfig, meta: dict[str, Any], ckpt: Path, obs_shape: tu
         action_lines = ["`Box([-1, 0, 0], [1, 1, 1])` float32: steer (−1 full left … 1 full "
                         "right), accel (0..1), brake (0..1) — Race-v0's action."]
     title = f"`{graph.name}`" if graph else f"`--checkpoint {name}`"
-    # a policy made for a game states what it drives; its config is the sim checkpoint it
-    # started from
+    # a policy made for a game states what it drives, and whether its config is that of a
+    # sim checkpoint it started from (eval.json's `started_from_sim`)
     game = next((ev["game"] for _, ev in evaluations if ev.get("game")), None)
+    from_sim = any(ev.get("started_from_sim") for _, ev in evaluations)
     intro = (f"A {cfg.algorithm.upper()} driving policy of pixeldrive for {game}, from pixels "
-             f"alone. Its network and config come from the sim checkpoint it started from "
-             f"(`pixeldrive/Race-v0`, {e.difficulty} tracks {e.track_seeds}, {trained}); how it "
-             "was made for the game:" if game else
+             + (f"alone. Its network and config come from the sim checkpoint it started from "
+                f"(`pixeldrive/Race-v0`, {e.difficulty} tracks {e.track_seeds}, {trained}); how "
+                "it was made for the game:" if from_sim else "alone, learned on the game's own "
+                "frames; how it was made:") if game else
              f"A {cfg.algorithm.upper()} driving policy of pixeldrive, trained on the built-in "
              f"sim (`pixeldrive/Race-v0`, {e.difficulty} tracks {e.track_seeds}) {trained}"
              + (". It drives from pixels alone." if pixels else ", from the sim's state vector."))
