@@ -1,8 +1,8 @@
 algorithm: td3
 env:
   source: sim
-  track_seeds: 0-49,m0-49
-  eval_track_seeds: 1000-1019,m1000-1019
+  track_seeds: oval
+  eval_track_seeds: oval
   difficulty: normal
   camera: chase
   obs_type: pixels
@@ -21,6 +21,7 @@ env:
     steer: 13
     accel: 9
     brake: 9
+    bins: 5
 network:
   width: 1.0
   features: 512
@@ -52,7 +53,7 @@ discount_factor: 0.99
 training_interval: 4
 start_training_at: 5000
 evaluation_samples: 0
-eval_interval: 25000
+eval_interval: 0
 soft_target_update_rate: 0.005
 target_update_interval: null
 snapshot_interval: 50
@@ -62,13 +63,13 @@ replay_memory:
   memory_size: 100000
   sample_size: 32
   n_step: 1
-  random_shift: 0
+  random_shift: 4
   random_flip: false
 strategy:
   method: gaussian
   epsilon: 1.0
   epsilon_decay_method: linear
-  epsilon_decay: 5.0e-06
+  epsilon_decay: 1.0e-05
   epsilon_decay_start: 0
   epsilon_decay_per_step: true
   min_epsilon: 0.1
@@ -94,7 +95,7 @@ strategy:
 optimizer: null
 actor_optimizer:
   optimizer: adam
-  learning_rate: 0.001
+  learning_rate: 0.0003
   weight_decay: 0.0
   final_learning_rate: null
   decay_steps: null
@@ -107,21 +108,38 @@ critic_optimizer:
 loss: mse
 clip_grad_norm: 10.0
 target_score: null
+target_window: 100
 td3:
   policy_noise: 0.2
   noise_clip: 0.5
   policy_delay: 2
+fork:
+  weight: 0.5
+  horizon: 2
+  threshold: 0.02
+  system_hidden:
+  - 400
+  - 300
+  reward_hidden:
+  - 256
+  - 256
+  learning_rate: 0.0003
 saturation_penalty: 0.0
 demonstrations:
-  dataset: runs/imitation-both/expert
-  pretrain_updates: 4000
-  seed_replay: true
+  dataset: runs/data/torcs-teacher
+  pretrain_updates: 2500
+  seed_replay: false
   margin: 0.8
   max_episodes: null
   pretrain_td: false
   batch_size: 64
-  bc_weight: 2.5
+  bc_weight: 0.0
 seed: 0
 device: cpu
-num_threads: 1
-tensorboard: false
+num_threads: null
+tensorboard: true
+wandb: null
+distributed:
+  workers: 0
+  publish_interval: 50
+  segment_steps: 64
