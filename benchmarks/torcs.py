@@ -149,9 +149,8 @@ def main() -> None:
     if baseline is None:
         baseline = [] if policy == "full-throttle" or args.robot_only else drive_on[:3]
     if args.checkpoint:
-        from pixeldrive.saved import resolve
-
         from pixeldrive.checkpoint import CheckpointError
+        from pixeldrive.saved import resolve
 
         try:
             resolve(args.checkpoint)
