@@ -180,7 +180,7 @@ def model_card(cfg: TrainConfig, meta: dict[str, Any], ckpt: Path, obs_shape: tu
              f"- action: {action_lines[0]}", ""]
     if graph is not None:
         lines += graph_sections(meta, obs_shape, pixels, discrete, obs_line, graph, ckpt)
-    lines += training_sections(cfg, ckpt, meta, trained)
+    lines += training_sections(cfg, ckpt, meta, trained, game=bool(game) and not from_sim)
     lines += evaluation_sections(name, evaluations)
     lines += ["## Licence", "",
               f"{LICENSE.upper()}, as pixeldrive itself (`license` in its pyproject.toml).", ""]
@@ -217,7 +217,7 @@ def graph_sections(meta: dict[str, Any], obs_shape: tuple[int, ...], pixels: boo
 
 
 def training_sections(cfg: TrainConfig, ckpt: Path, meta: dict[str, Any],
-                      trained: str) -> list[str]:
+                      trained: str, game: bool = False) -> list[str]:
     demo = cfg.demonstrations
     data = (f"Demonstrations: `{demo.dataset}` ({demo.pretrain_updates:,} behaviour-cloning "
             f"updates at batch {demo.batch_size}" + (", seeding the replay" if demo.seed_replay
@@ -226,10 +226,13 @@ def training_sections(cfg: TrainConfig, ckpt: Path, meta: dict[str, Any],
     train = {k: v for k, v in cfg.model_dump(mode="json").items()
              if k in ("algorithm", "total_steps", "seed", "discount_factor", "network",
                       "replay_memory", "start_training_at", "demonstrations")}
-    return ["## Training", "",
-            f"Tracks {cfg.env.track_seeds} ({cfg.env.difficulty}, `{cfg.env.start}` starts, "
-            f"reward `{cfg.env.reward}`, action repeat {cfg.env.action_repeat}), {trained}. "
-            + data, "",
+    # a game's agent cloned without env steps never drove the sim its config names
+    where = (f"Cloning only, no env step: the sim env its config names (tracks "
+             f"{cfg.env.track_seeds}) only sizes the networks. "
+             if game and cfg.total_steps == 0 else
+             f"Tracks {cfg.env.track_seeds} ({cfg.env.difficulty}, `{cfg.env.start}` starts, "
+             f"reward `{cfg.env.reward}`, action repeat {cfg.env.action_repeat}), {trained}. ")
+    return ["## Training", "", where + data, "",
             f"Trained as `{meta.get('exported_from', str(ckpt))}`; the main fields of its "
             "config (all of them in `config.yaml`):", "",
             "```yaml", yaml.safe_dump(train, sort_keys=False).rstrip(), "```", ""]
