@@ -120,13 +120,13 @@ def hud_speed(data: Path, train_tracks: tuple[str, ...]) -> dict:
     x, y, w, h = reader.fields["speed"].region
     held = [i for i, t in enumerate(labels["speed_track"]) if t not in train_tracks]
     got, truth = [], []
+    source = make_reward_source(profile.reward.model_copy(update={"source": "estimator"}),
+                                hud=reader)
     t0 = time.monotonic()
     for i in held:
         frame = np.zeros((480, 640, 3), np.uint8)
         frame[y:y + h, x:x + w] = crops[i]
-        source = make_reward_source(profile.reward.model_copy(update={"source": "estimator"}),
-                                    hud=reader)
-        source.reset()
+        source.reset()  # each crop its own episode
         source(frame)
         got.append(3.6 * source(frame).info["speed"])
         truth.append(float(labels["speed"][i]))

@@ -210,11 +210,11 @@ class HudSpeed:
     """A `HudReader`'s speed field as a `RewardEstimator` speedometer: m/s, None when unread.
 
     The game's own read-out is the truest speed a picture holds; where it reads, the estimator
-    takes it instead of the ground's motion."""
+    takes it instead of the ground's motion. It has no `region` for the estimator to mask: the
+    field is cut from the full frame in window pixels."""
 
     reader: HudReader
     to_m_s: float = 1 / 3.6  # m/s per unit shown (km/h)
-    region: None = None  # the field is cut from the full frame, not masked out of the ground
 
     def read(self, frame: np.ndarray) -> float | None:
         value = self.reader.read_field("speed", frame)
