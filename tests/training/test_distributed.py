@@ -131,9 +131,10 @@ def test_a_two_actor_run_outlives_a_killed_actor_and_resume_continues_it(
     # an update a transition from start_training_at (100) on: the one-process ratio
     assert result["updates"] == 101
     episodes = _rows(run_dir / "episodes.jsonl")
-    # 20-step episodes: 10 in 200 steps, less the killed actor's unfinished one and those
-    # still under way at the end
-    assert len(episodes) == result["episodes"] and 6 <= len(episodes) <= 9
+    # 20-step episodes: at most 10 in 200 steps, less those still under way at the end; the
+    # killed actor's unfinished episode is dropped whole (where the kill lands between its
+    # episodes, nothing of it was counted and all 10 can finish)
+    assert len(episodes) == result["episodes"] and 6 <= len(episodes) <= 10
     assert all(e["episode_steps"] == 20 for e in episodes)
     assert wire["publishes"] >= 2
     # segments of 10 steps of a 20-step episode carry 2 + 10 frames of 56² bytes, then an
