@@ -119,11 +119,16 @@ def fill_memory(memory: ReplayMemory, demos: Demonstrations) -> int:
 
 
 def demo_memory(demos: Demonstrations, obs_shape: Sequence[int], discrete: bool,
-                n_step: int, gamma: float, seed: int, random_shift: int = 0) -> ReplayMemory:
+                n_step: int, gamma: float, seed: int, random_shift: int = 0,
+                mirror_action: Callable[[np.ndarray], np.ndarray] | None = None
+                ) -> ReplayMemory:
+    """The demonstrations in a replay memory that samples them with the run's augmentations
+    (`mirror_action`: half of each batch mirrored, see `replay_memory.random_flip`)."""
     memory = ReplayMemory(len(demos) + 1, tuple(obs_shape),
                           action_shape=() if discrete else (3,),
                           action_dtype=np.int64 if discrete else np.float32, seed=seed,
-                          n_step=n_step, gamma=gamma, random_shift=random_shift)
+                          n_step=n_step, gamma=gamma, random_shift=random_shift,
+                          mirror_action=mirror_action)
     fill_memory(memory, demos)
     return memory
 
@@ -165,14 +170,20 @@ def action_agreement(agent: Agent, demos: Demonstrations, table: np.ndarray | No
             "mean": float(per.mean()), "all": float(close.all(axis=1).mean())}
 
 
-def cloning_memory(agent: Agent, cfg: TrainConfig, obs_shape: Sequence[int],
+def cloning_memory(agent: Agent, cfg: TrainConfig, env: Any,
                    demos: Demonstrations | None = None) -> ReplayMemory:
-    """The demonstrations as a replay memory; with `bc_weight`, the agent's cloning source."""
-    d = cfg.demonstrations
+    """The demonstrations as a replay memory; with `bc_weight`, the agent's cloning source.
+    `env` gives the observation shape and, with `replay_memory.random_flip`, the mirror map
+    of its actions."""
+    from .envs.wrappers import mirror_action
+
+    d, obs_shape = cfg.demonstrations, env.observation_space.shape
     if demos is None:
         demos = load_demonstrations(d.dataset, obs_shape, None, d.max_episodes)
-    memory = demo_memory(demos, obs_shape, cfg.discrete, cfg.replay_memory.n_step,
-                         cfg.discount_factor, cfg.seed, cfg.replay_memory.random_shift)
+    rm = cfg.replay_memory
+    memory = demo_memory(demos, obs_shape, cfg.discrete, rm.n_step, cfg.discount_factor,
+                         cfg.seed, rm.random_shift,
+                         mirror_action(env, cfg.discrete) if rm.random_flip else None)
     if d.bc_weight:
         size = d.batch_size or cfg.replay_memory.sample_size
         agent.bc_batches = lambda: memory.sample(size)
@@ -192,7 +203,7 @@ def learn_from_demonstrations(trainer: Trainer) -> None:
     demos = load_demonstrations(d.dataset, shape, table, d.max_episodes)
     report: dict[str, Any] = {"dataset": d.dataset, "transitions": len(demos),
                               "agreement_before": action_agreement(agent, demos, table)}
-    memory = cloning_memory(agent, cfg, shape, demos) if d.pretrain_updates or d.bc_weight \
+    memory = cloning_memory(agent, cfg, trainer.env, demos) if d.pretrain_updates or d.bc_weight \
         else None
     if d.pretrain_updates:
         started = time.perf_counter()

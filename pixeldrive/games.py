@@ -18,6 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from pixeldrive.actuation import PROFILE_ACTUATORS
 from pixeldrive.capture import MatchMode
 
+from .reward.control_gauge import ControlGaugeConfig
 from .road_follower import RoadFollowerConfig
 from .validation import ConfigError, read_yaml, validate_model
 
@@ -172,6 +173,9 @@ class LaunchConfig(_Strict):
     env: dict[str, str] = Field(default_factory=dict)  # set for setup and the game
     setup: list[SetupStep] = Field(default_factory=list)  # run once in a fresh home
     edits: list[ConfigEdit] = Field(default_factory=list)  # applied before every start
+    # applied after `edits` when the game's own driver is to drive (`record --controller
+    # game`): e.g. a TORCS robot in the car instead of the human the keys steer
+    game_driver_edits: list[ConfigEdit] = Field(default_factory=list)
     tracks: TracksConfig | None = None
     vars: dict[str, str | int | float] = Field(default_factory=dict)  # more placeholders
     display_size: str = "1024x768"  # the virtual display's size, WxH
@@ -195,7 +199,8 @@ class LaunchConfig(_Strict):
             known |= set(TRACK_PLACEHOLDERS)
         texts = [("command", t) for t in self.command or []]
         texts += [(f"setup.{i}.command", t) for i, s in enumerate(self.setup) for t in s.command]
-        texts += [(f"edits.{i}", t) for i, e in enumerate(self.edits)
+        texts += [(f"{name}.{i}", t) for name in ("edits", "game_driver_edits")
+                  for i, e in enumerate(getattr(self, name))
                   for t in (e.file, e.section, e.value or "")]
         for where, text in texts:
             for name in _PLACEHOLDER.findall(text):
@@ -232,6 +237,11 @@ class GameProfile(_Strict):
     match: MatchMode = "substring"
     region: str | None = None  # or a fixed screen region "x,y,w,h" / "monitor:N"
     crop: str | None = None  # "x,y,w,h" inside the window's client area (leave out a HUD)
+    # "x,y,w,h" rectangles of the captured picture (the crop's pixels where there is one)
+    # blanked (black) in the agent's observations: HUD
+    # parts that echo the agent's own controls (a gauge of steer and pedals), which it would
+    # learn to copy instead of the road
+    mask: list[str] = Field(default_factory=list)
     actuator: Literal[PROFILE_ACTUATORS] = "xtest"
     keys: KeysConfig = Field(default_factory=KeysConfig)
     gamepad: GamepadConfig = Field(default_factory=GamepadConfig)
@@ -247,9 +257,26 @@ class GameProfile(_Strict):
     # a scripted driver that follows the road in the picture (pixeldrive.road_follower), the
     # teacher for imitation on this game; None: the game has none
     road_follower: RoadFollowerConfig | None = None
+    # where the HUD draws the driver's controls (pixeldrive.reward.control_gauge): the stored
+    # controls of `record --controller game`; None: the game draws none
+    control_gauge: ControlGaugeConfig | None = None
     start_hint: str = ""  # how to start the game, shown when its window is missing
 
     _check_region = field_validator("region", "crop")(_check_region_text)
+
+    @field_validator("mask")
+    @classmethod
+    def _mask(cls, value: list[str]) -> list[str]:
+        for i, rect in enumerate(value):
+            parts = rect.split(",")
+            if len(parts) != 4 or not all(p.strip().isdigit() for p in parts):
+                raise ValueError(f"mask.{i}: expected 'x,y,w,h' in window pixels, got {rect!r}")
+        return value
+
+    @property
+    def mask_rects(self) -> list[tuple[int, int, int, int]]:
+        """`mask` as (x, y, w, h) tuples."""
+        return [tuple(int(p) for p in r.split(",")) for r in self.mask]  # type: ignore[misc]
 
     @model_validator(mode="after")
     def _target(self) -> GameProfile:

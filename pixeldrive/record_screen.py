@@ -3,7 +3,9 @@
 The frames stored are the ScreenEnv's observations (the gray frames an agent sees, each once);
 the controls stored are the driver's commands, or with `label` another driver's answer on the
 same frame (DAgger: an agent drives, the game profile's road follower says what it would have
-done). `disturb` puts drifting noise on the executed controls only, so a scripted teacher's
+done). With `controller` "game" the game's own driver drives (the profile's
+`launch.game_driver_edits` put it in the car, our actuator sends nothing) and the controls
+stored are the ones its HUD draws (`control_gauge`). `disturb` puts drifting noise on the executed controls only, so a scripted teacher's
 dataset shows recoveries. Screen episodes are long and real-time, so a recording is sized in
 seconds or steps as well as in episodes (`RecordingBudget`). The game, the window and the
 agent's frames are set up as `play --source screen` sets them (`game_session`,
@@ -29,8 +31,8 @@ from .play_screen import (
     open_screen_env,
 )
 
-ScreenController = Literal["road-follower", "agent", "random"]
-SCREEN_CONTROLLERS: tuple[str, ...] = ("road-follower", "agent", "random")
+ScreenController = Literal["road-follower", "agent", "random", "game"]
+SCREEN_CONTROLLERS: tuple[str, ...] = ("road-follower", "agent", "random", "game")
 SCREEN_LABELS: tuple[str, ...] = ("road-follower",)
 # `play`'s policy behind each controller name `record` takes
 _POLICY = {"road-follower": "road-follower", "agent": "checkpoint", "random": "random"}
@@ -66,6 +68,9 @@ class ScreenRecordOptions:
         if (self.controller == "agent") != (self.session.checkpoint is not None):
             raise ValueError("--controller agent needs --checkpoint PATH, and --checkpoint is "
                              "used only with --controller agent")
+        if self.controller == "game" and (self.label is not None or self.disturb is not None):
+            raise ValueError("--controller game: the game's own driver drives and its HUD "
+                             "gives the controls stored; --label and --disturb do not apply")
         if self.label is not None and self.label == self.controller:
             raise ValueError(f"--label {self.label} while {self.label} drives stores what it "
                              "does anyway; leave --label out")
@@ -117,6 +122,8 @@ def screen_recording(options: ScreenRecordOptions, *, source: Any = None,
     if "road-follower" in (o.controller, o.label) and profile.road_follower is None:
         raise ValueError(f"game {profile.name!r} has no `road_follower` section, so the road "
                          "follower cannot drive or label it")
+    if o.controller == "game":
+        profile, s = _game_driver(profile, s)
     agent: ScreenAgent | None = None
     if s.checkpoint is not None:
         agent = load_screen_agent(s.checkpoint, s.device, s.torch_threads)
@@ -129,7 +136,8 @@ def screen_recording(options: ScreenRecordOptions, *, source: Any = None,
         try:
             env = _wrap(env, screen, o)
             budget = env if isinstance(env, RecordingBudget) else None
-            controller = make_policy(_POLICY[o.controller], env, agent and agent.agent, o.seed)
+            controller = (_gauge_reader(profile, screen) if o.controller == "game" else
+                          make_policy(_POLICY[o.controller], env, agent and agent.agent, o.seed))
             label = _labeller(o.label, env, agent)
             writer = writer_for_env(
                 o.out, env, source="screen", force=o.force, game_profile=profile.name,
@@ -148,6 +156,34 @@ def screen_recording(options: ScreenRecordOptions, *, source: Any = None,
                 yield ScreenRecording(o, screen, env, controller, label, writer, budget, meta)
         finally:
             env.close()  # the ScreenEnv below every wrapper: neutral, then released
+
+
+def _game_driver(profile: GameProfile, session: ScreenPlayOptions
+                 ) -> tuple[GameProfile, ScreenPlayOptions]:
+    """The profile and session for a recording the game's own driver drives: its
+    `game_driver_edits` applied after the launch edits, and our actuator sending nothing."""
+    import dataclasses
+
+    if profile.control_gauge is None:
+        raise ValueError(f"--controller game: game {profile.name!r} has no `control_gauge` "
+                         "section, so the controls its driver uses cannot be read off the HUD")
+    launch = profile.launch
+    if session.headless and launch is not None:
+        if not launch.game_driver_edits:
+            raise ValueError(f"--controller game: game {profile.name!r} has no "
+                             "`launch.game_driver_edits` that put its own driver in the car")
+        launch = launch.model_copy(update={"edits": [*launch.edits,
+                                                     *launch.game_driver_edits]})
+        profile = profile.model_copy(update={"launch": launch})
+    return profile, dataclasses.replace(session, game=profile, actuator="null")
+
+
+def _gauge_reader(profile: GameProfile, screen: Any) -> Controller:
+    """The controls the HUD draws on the picture the observation was made from."""
+    from .reward.control_gauge import ControlGauge
+
+    gauge = ControlGauge(profile.control_gauge)  # type: ignore[arg-type]
+    return lambda obs: gauge.read(screen.last_frame)
 
 
 def _wrap(env: Any, screen: Any, o: ScreenRecordOptions) -> Any:

@@ -124,7 +124,7 @@ class Trainer:
             # a budget or device given at resume is the run's config from now on
             atomic_write_text(self.run_dir / "config.yaml", dump_config(cfg))
             if cfg.demonstrations is not None and cfg.demonstrations.bc_weight:
-                cloning_memory(self.agent, self.cfg, self.env.observation_space.shape)  # the cloning source is not in the checkpoint
+                cloning_memory(self.agent, self.cfg, self.env)  # the cloning source is not in the checkpoint
         else:
             if (self.run_dir / "config.yaml").exists():
                 raise FileExistsError(f"{self.run_dir} already holds a run; use --resume to "

@@ -8,6 +8,9 @@ description: TORCS 1.3.7 (Debian package), a human-driver race driven through XT
 window: torcs
 match: substring
 crop: null   # e.g. "0,0,640,400" to leave out the dashboard at the bottom
+# TORCS's "G graph" (bottom right) draws the car's own steer, throttle and brake: blanked in
+# what the agent sees, or a clone learns to repeat the bars instead of reading the road
+mask: ["468,340,172,112"]
 
 actuator: xtest
 keys: {left: Left, right: Right, accel: Up, brake: Down, period: 0.1}
@@ -101,6 +104,17 @@ launch:
     # stock 8.8 px (13 px drift while steering 0), 0.01: 86 px (15 px drift); 100: 6.4 px.
     - {file: .torcs/drivers/human/preferences.xml, section: Preferences/Drivers/1, attribute: steer sensitivity, value: "0.01", kind: num}
     - {file: .torcs/drivers/human/preferences.xml, section: Preferences/Drivers/1, attribute: steer speed sensitivity, value: "0", kind: num}
+  # `record --controller game`: TORCS's robot inferno (its car7-trb1 slot, 9) races in place
+  # of the human, the camera the profile chose following it (TORCS keeps cameras per driver)
+  game_driver_edits:
+    - {file: .torcs/config/raceman/quickrace.xml, section: Drivers, remove: true}
+    - {file: .torcs/config/raceman/quickrace.xml, section: Drivers, attribute: maximum number, value: "40", kind: num}
+    - {file: .torcs/config/raceman/quickrace.xml, section: Drivers, attribute: focused module, value: inferno}
+    - {file: .torcs/config/raceman/quickrace.xml, section: Drivers, attribute: focused idx, value: "9", kind: num}
+    - {file: .torcs/config/raceman/quickrace.xml, section: Drivers/1, attribute: idx, value: "9", kind: num}
+    - {file: .torcs/config/raceman/quickrace.xml, section: Drivers/1, attribute: module, value: inferno}
+    - {file: .torcs/config/graph.xml, section: Display Mode/inferno 9, attribute: camera, value: "{camera}", kind: num}
+    - {file: .torcs/config/graph.xml, section: Display Mode/inferno 9, attribute: camera head list, value: "0", kind: num}
   # splash → Race → Quick Race → New Race
   start_keys:
     - {key: Return, hold: 0.05, after: 2.0}
@@ -111,6 +125,11 @@ launch:
 # The HUD at 640x480: the speed in km/h, blue seven-segment digits in the speedometer, and the
 # lap counter ("2 / 20") on the board top-left. Glyph sets built by scripts/learn_hud_glyphs.py
 # from the labelled crops in tests/data/torcs_hud.
+# The G graph's bars at 640x480 (TORCS draws boards on an 800x600 plane: 0.8 px a unit): from
+# the corner (560, 400), steer 100 units to the left for full left lock, throttle 50 up,
+# brake 50 down, 4 units thick, pure blue. What `record --controller game` stores as the robot's controls.
+control_gauge: {origin: [560, 400], steer_px: 80, pedal_px: 40, ink: [0, 0, 255], tolerance: 60}
+
 hud:
   speed: {region: [350, 452, 50, 24], ink: [0, 0, 255], tolerance: 80, glyphs: torcs/glyphs/speed.npz}
   lap: {region: [58, 22, 38, 10], ink: [255, 255, 255], tolerance: 90, pattern: '(\d+)/\d+', glyphs: torcs/glyphs/lap.npz}

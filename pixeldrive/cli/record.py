@@ -38,11 +38,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="where the frames come from: the built-in sim, or a game on the screen "
                    "(Screen-v0: its frames as an agent sees them)")
     r.add_argument("--controller", choices=("expert", "road-follower", "random", "zero",
-                                            "agent"), default=None,
+                                            "agent", "game"), default=None,
                    help="who drives: expert = the sim's scripted pure-pursuit driver (ground "
                    "truth; the default for the sim), road-follower = the game profile's "
                    "scripted pixel driver (the default for the screen), agent = a trained "
-                   "agent's greedy policy (needs --checkpoint)")
+                   "agent's greedy policy (needs --checkpoint), game = the game's own driver "
+                   "(a TORCS robot), its controls read off the HUD's control gauge")
     r.add_argument("--checkpoint", metavar="PATH|pretrained", default=None,
                    help="with --controller agent: a run folder, a checkpoint, or 'pretrained'; "
                    "the camera, frame size and stack come from its config")
@@ -134,7 +135,7 @@ def _check_source_options(args: argparse.Namespace) -> None:
         names = ", ".join("--" + k.replace("_", "-") for k in given)
         raise ValueError(f"{names}: only for --source {'sim' if screen else 'screen'}; leave "
                          f"{'them' if len(given) > 1 else 'it'} out or change --source")
-    controllers = ("road-follower", "agent", "random") if screen else ("expert", "random",
+    controllers = ("road-follower", "agent", "random", "game") if screen else ("expert", "random",
                                                                         "zero", "agent")
     if args.controller is not None and args.controller not in controllers:
         raise ValueError(f"--controller {args.controller} drives only the "

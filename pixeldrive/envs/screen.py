@@ -102,6 +102,7 @@ class ScreenEnv(gym.Env):
         self._hud: HudReader | None = None
         self._hud_frame: Any = None
         self.last_hud: dict[str, int | None] = {}  # the HUD readings of the last frame
+        self._mask = p.mask_rects
         if p.hud:
             from pixeldrive.reward.hud import HudReader
 
@@ -180,7 +181,7 @@ class ScreenEnv(gym.Env):
         self._return = 0.0
         frame = self._grab()
         self._reward(frame.image)  # a first frame for sources that compare frames
-        obs = self._stacker.reset(preprocess_frame(frame.image, self.size))
+        obs = self._stacker.reset(self._observe(frame.image))
         self._t_end = frame.timestamp
         self._stamps.append(frame.timestamp)
         return obs, self._info(frame, termination=None)
@@ -217,7 +218,7 @@ class ScreenEnv(gym.Env):
             return self._stacker.observation(), 0.0, False, True, info
         self._t_end = start + self.period
         self._stamps.append(frame.timestamp)
-        obs = self._stacker.push(preprocess_frame(frame.image, self.size))
+        obs = self._stacker.push(self._observe(frame.image))
         signal = self._reward(frame.image)
         if not isinstance(signal, RewardSignal):
             signal = RewardSignal(float(signal))
@@ -281,6 +282,15 @@ class ScreenEnv(gym.Env):
 
             self._keys = XTestKeys(self.display, backend="the reset key sequence")
         return self._keys
+
+    def _observe(self, image: np.ndarray) -> np.ndarray:
+        """The agent's gray frame of a captured picture, the profile's `mask` blanked (on a
+        copy: the HUD reader and the reward read the picture as the game shows it)."""
+        if self._mask:
+            image = image.copy()
+            for x, y, w, h in self._mask:
+                image[y:y + h, x:x + w] = 0
+        return preprocess_frame(image, self.size)
 
     def _check_open(self) -> None:
         if self._closed:

@@ -157,3 +157,26 @@ def test_bc_weight_is_refused_for_the_dqn_family(expert_dataset):
     with pytest.raises(ConfigError, match="bc_weight"):
         load_config("ddqn", {**SMALL, "demonstrations": {"dataset": str(expert_dataset),
                                                          "bc_weight": 1.0}})
+
+
+def test_random_flip_mirrors_half_of_each_cloning_batch(expert_dataset):
+    from pixeldrive.demos import cloning_memory
+
+    cfg = load_config("td3", {**SMALL, "demonstrations.dataset": str(expert_dataset),
+                              "replay_memory.random_flip": True})
+    env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps)
+    memory = cloning_memory(build_agent(cfg, env, "cpu"), cfg, env)
+    demos = load_demonstrations(str(expert_dataset), env.observation_space.shape, None)
+    batch = memory.sample(256)
+    flipped = 0
+    for obs, action in zip(batch.obs, batch.actions, strict=True):
+        # the recorded step whose stack this is, as recorded or mirrored (steer negated)
+        same = [i for i, c in enumerate(demos.controls) if np.allclose(np.abs(c), np.abs(action))
+                and (np.array_equal(demos.obs[i], obs) or
+                     np.array_equal(demos.obs[i][..., ::-1], obs))]
+        assert same, "every sample is a recorded step, as it was or mirrored"
+        i = same[0]
+        if np.array_equal(demos.obs[i][..., ::-1], obs) and not np.array_equal(demos.obs[i], obs):
+            np.testing.assert_allclose(action, demos.controls[i] * [-1, 1, 1])
+            flipped += 1
+    assert 80 < flipped < 176, "about half of a batch is mirrored"

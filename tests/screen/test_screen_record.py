@@ -93,7 +93,11 @@ def test_the_teacher_dataset_stores_the_followers_commands_on_its_frames(torcs, 
         ep = ds.episode(i, raw=True)
         pictures = [RoadVideo.picture(k) for k in numbers]
         assert len(pictures) == STEPS + 1  # the reset's frame and one per step
-        np.testing.assert_array_equal(ep.frames, [preprocess_frame(p, 128) for p in pictures])
+        # the observations have the profile's mask (the G graph, x 468-639, y 340-451) black
+        blanked = [p.copy() for p in pictures]
+        for b in blanked:
+            b[340:452, 468:640] = 0
+        np.testing.assert_array_equal(ep.frames, [preprocess_frame(b, 128) for b in blanked])
         np.testing.assert_array_equal(ep.raw, pictures)  # --raw: the captured pictures
         # the follower acts on the picture before each step; the last picture has no step
         np.testing.assert_allclose(ep.actions, follower_on(torcs, pictures[:-1]), atol=1e-6)
@@ -164,3 +168,43 @@ def test_bad_screen_record_arguments_are_one_line_errors(argv, message, tmp_path
     assert main(["record", "--out", str(tmp_path / "x"), *argv]) == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+class GaugeVideo(RoadVideo):
+    """RoadVideo with TORCS's G graph drawn from the corner (560, 400): frame k steers
+    (k % 5 - 2) * 10 px to the right (1/8 of lock each), and throttles k * 4 px up."""
+
+    @staticmethod
+    def picture(k: int) -> np.ndarray:
+        image = RoadVideo.picture(k)
+        image[398:402, 558:562] = (0, 0, 255)
+        right = (k % 5 - 2) * 10
+        image[398:402, min(560, 560 + right):max(560, 560 + right)] = (0, 0, 255)
+        image[400 - 4 * k:400, 558:562] = (0, 0, 255)
+        return image
+
+
+def test_the_games_own_driver_is_stored_as_its_gauge_reads(torcs, tmp_path: Path) -> None:
+    out = tmp_path / "robot"
+    video = GaugeVideo()
+    options = recording(torcs, out, controller="game", episodes=1)
+    with screen_recording(options, source=video, log=lambda line: None) as rec:
+        assert rec.screen.actuator.__class__.__name__ == "NullActuator", "nothing is sent"
+        rec.run()
+    ep = Dataset(out).episode(0)
+    # the reset's picture is frame 0, step k acts on picture k
+    steer = [(k % 5 - 2) * 10 / 80 for k in range(STEPS)]
+    accel = [min(1.0, 4 * k / 40) if 4 * k > 2 else 0.0 for k in range(STEPS)]
+    np.testing.assert_allclose(ep.actions[:, 0], steer, atol=1e-6)
+    np.testing.assert_allclose(ep.actions[:, 1], accel, atol=1e-6)
+    np.testing.assert_allclose(ep.actions[:, 2], 0.0)
+
+
+def test_the_games_own_driver_needs_a_gauge_and_takes_no_label(torcs, tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="--label and --disturb do not apply"):
+        recording(torcs, tmp_path / "x", controller="game", label="road-follower", episodes=1)
+    bare = torcs.model_copy(update={"control_gauge": None})
+    with pytest.raises(ValueError, match="no `control_gauge` section"):
+        with screen_recording(recording(bare, tmp_path / "y", controller="game", episodes=1),
+                              source=GaugeVideo(), log=lambda line: None):
+            pass

@@ -123,3 +123,34 @@ def test_a_hud_speed_at_or_under_stuck_speed_ends_the_episode(profile, monkeypat
         assert not any(env.step(ACCEL)[2] for _ in range(8)), "no stuck_speed: speed is ignored"
     finally:
         env.close()
+
+
+class WhiteFrames(GrayFrames):
+    """Every frame pure white, 64 wide and 64 high."""
+
+    def grab(self) -> Frame:
+        frame = super().grab()
+        frame.image[:] = 255
+        return frame
+
+
+def test_the_profiles_mask_is_black_in_observations_and_not_in_the_picture(profile) -> None:
+    # the left half (x 0-31 of 64) blanked: columns 0-63 of the 128-wide observation go black
+    masked = profile.model_copy(update={"mask": ["0,0,32,64"]})
+    env = ScreenEnv(masked, source=WhiteFrames(count=5, size=(64, 64)), actuator="null",
+                    control_hz=50, render_mode="rgb_array")
+    try:
+        obs, _ = env.reset()
+        assert (obs[-1][:, :62] == 0).all() and (obs[-1][:, 66:] == 255).all()
+        assert (env.render() == 255).all(), "the HUD reader and the reward see the picture"
+    finally:
+        env.close()
+
+
+def test_a_mask_that_is_not_a_rectangle_is_refused_naming_it() -> None:
+    from pixeldrive.games import validate_profile
+    from pixeldrive.validation import ConfigError
+
+    data = load_profile("pixeldrive").model_dump(mode="json")
+    with pytest.raises(ConfigError, match=r"mask\.1.*x,y,w,h"):
+        validate_profile({**data, "mask": ["0,0,4,4", "0,0,4"]}, "p.yaml")
