@@ -8,12 +8,16 @@ figures are the CLI's: laps completed (the HUD's lap counter), laps without one 
 same track and car (car7-trb1), a TORCS robot (`--robot`, default inferno 9) races
 `--robot-laps` laps in text mode and TORCS's own results give its laps, best lap, total time,
 top speed and damage; and the full-throttle baseline (accelerator 1, steer 0, brake 0) drives
-through the same Screen-v0 on `--baseline-tracks`.
+through the same Screen-v0 on `--baseline-tracks`. `--timing-steps N` then drives the first
+drive track episode after episode until N steps, for the loop's overruns and p99 beside the
+game.
 
     python benchmarks/torcs.py --policy full-throttle --tracks g-track-1,e-track-2 \\
         --lock /tmp/torcs.lock
     python benchmarks/torcs.py --checkpoint pretrained/torcs
     python benchmarks/torcs.py --robot-only          # the robot on all training road tracks
+    python benchmarks/torcs.py --checkpoint pretrained/torcs --tracks g-track-1 \
+        --baseline-tracks none --timing-steps 3000 --out benchmarks/results/torcs-timing.json
 
 A real-time TORCS run takes 1.5 cores; `--lock FILE` holds an flock on FILE for each one, so
 runs of several users on one machine take turns. Writes benchmarks/results/torcs.json.
@@ -31,6 +35,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from host import host
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -98,6 +103,45 @@ def drive(track: str, policy: str, checkpoint: str | None, seconds: float,
     return out
 
 
+def timing(track: str, policy: str, checkpoint: str | None, steps: int, lock: str | None,
+           game: str = "torcs") -> dict[str, Any]:
+    """The agent drives `track` episode after episode (a race restart between them) until
+    at least `steps` steps: overruns summed, and the worst episode's loop p99, which bounds
+    the p99 over all the steps (no episode has more than 1 % of its steps above it)."""
+    from pixeldrive.games import load_profile
+    from pixeldrive.play_screen import ScreenPlayOptions, play_screen
+
+    profile = load_profile(game)
+    episode_steps = profile.max_steps or steps
+    reports: list[dict[str, Any]] = []
+
+    class Enough(Exception):
+        pass
+
+    def on_episode(report: Any) -> None:
+        reports.append(report.as_dict())
+        if sum(r["steps"] for r in reports) >= steps:
+            raise Enough
+
+    options = ScreenPlayOptions(game=game, checkpoint=checkpoint, policy=policy,  # type: ignore[arg-type]
+                                headless=True, track=track, episodes=0,
+                                max_steps=min(episode_steps, steps))
+    with locked(lock):
+        t0 = time.monotonic()
+        try:
+            play_screen(options, log=lambda line: print(line, file=sys.stderr),
+                        on_episode=on_episode)
+        except Enough:
+            pass
+        wall = time.monotonic() - t0
+    return {"track": track, "episodes": len(reports), "steps": sum(r["steps"] for r in reports),
+            "overruns": sum(r["overruns"] for r in reports),
+            "loop_p99_ms_worst_episode": max(r["loop_p99_ms"] for r in reports),
+            "loop_p50_ms_median_episode": float(np.median([r["loop_p50_ms"] for r in reports])),
+            "mean_hz": float(np.mean([r["mean_hz"] for r in reports])),
+            "wall_seconds": round(wall, 1), "per_episode": reports}
+
+
 def robot(track: str, module: str, idx: int, laps: int) -> dict[str, Any]:
     from pixeldrive.games import load_profile
     from pixeldrive.launch.torcs_race import robot_race
@@ -128,6 +172,10 @@ def main() -> None:
                     help="its slot driving car7-trb1 (inferno 9, berniw 9, damned 8, bt 8)")
     ap.add_argument("--robot-laps", type=int, default=3)
     ap.add_argument("--robot-only", action="store_true", help="only the robot races")
+    ap.add_argument("--timing-steps", type=int, default=0,
+                    help="after the tracks, the agent drives the first drive track episode "
+                    "after episode for this many steps: overruns and loop p99 beside the game "
+                    "(0: no timing run)")
     ap.add_argument("--lock", help="flock this file around each real-time TORCS run")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "torcs.json"))
     args = ap.parse_args()
@@ -178,6 +226,12 @@ def main() -> None:
             row["full_throttle"] = drive(track, "full-throttle", None, args.seconds, args.lock, args.game)
             print(f"{track}: full throttle {_summary(row['full_throttle'])}")
         results["tracks"][track] = row
+    if args.timing_steps and not args.robot_only:
+        t = results["timing"] = timing(drive_on[0], policy, args.checkpoint, args.timing_steps,
+                                       args.lock, args.game)
+        print(f"timing on {t['track']}: {t['steps']} steps in {t['episodes']} episodes, "
+              f"{t['overruns']} overruns, loop p99 <= {t['loop_p99_ms_worst_episode']:.1f} ms "
+              f"(the worst episode's), p50 {t['loop_p50_ms_median_episode']:.1f} ms")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out, json.dumps(results, indent=1) + "\n")

@@ -52,6 +52,9 @@ launch:
   env:
     LD_LIBRARY_PATH: /usr/lib/x86_64-linux-gnu/torcs/lib
     ALSOFT_DRIVERS: "null"   # no sound device under Xvfb
+    # llvmpipe renders on one thread instead of one per core: ~105 % of a core instead of
+    # ~150 % and ~30 fps instead of ~37 at 640x480, leaving the agent's loop a core
+    LP_NUM_THREADS: "1"
   setup:
     - command: [bash, -c, 'mkdir -p "$HOME/.torcs" && bash /usr/lib/x86_64-linux-gnu/torcs/setup_linux.sh "$HOME/.torcs"']
       cwd: /usr/share/games/torcs
