@@ -28,7 +28,7 @@ def test_held_out_readouts_are_read_right(data: tuple, name: str) -> None:
     reader = HudReader.from_profile(load_profile("torcs"), [name])
     field = reader.fields[name]
     held = [i for i, t in enumerate(labels[f"{name}_track"]) if t not in TRAIN_TRACKS]
-    assert len(held) >= (300 if name == "speed" else 60)
+    assert len(held) >= (500 if name == "speed" else 60)
     right = 0
     for i in held:
         # Paste the crop into a blank frame where the profile says the field is.
