@@ -2,7 +2,8 @@
 #   pixeldrive record --source screen --game torcs --headless --track g-track-1 \
 #       --controller road-follower --disturb 0.3 --seconds 300 --out data/torcs-teacher
 # DAgger corrections come from `record --source screen --controller agent --label
-# road-follower` appended to the same dataset; docs/torcs.md has the whole recipe.
+# road-follower`, and TORCS's own robot drives from `record --source screen --controller
+# game`, appended to the same dataset; docs/torcs.md has the whole recipe.
 # Set demonstrations.dataset to yours. Training reads only the dataset: the game need not run.
 algorithm: td3
 # The frames match Screen-v0's observation (128x128 gray, stack 4). The sim env named here
@@ -34,6 +35,7 @@ replay_memory:
   sample_size: 32
   random_shift: 4         # frames shifted by up to 4 px per sample: a clone of a few drives must not
                           # learn the exact pixels of where the road was
+  random_flip: true       # half of each batch mirrored: most training tracks turn one way
 strategy:
   method: gaussian
   sigma: [0.2, 0.2, 0.1]
@@ -46,7 +48,7 @@ td3: {policy_noise: 0.2, noise_clip: 0.5, policy_delay: 2}
 clip_grad_norm: 10.0
 demonstrations:
   dataset: data/torcs-teacher
-  pretrain_updates: 2500
+  pretrain_updates: 4000
   pretrain_td: false            # clone only: the critic is not trained
   seed_replay: false            # no env steps follow, so no replay to seed
   batch_size: 64

@@ -64,7 +64,7 @@ replay_memory:
   sample_size: 32
   n_step: 1
   random_shift: 4
-  random_flip: false
+  random_flip: true
 strategy:
   method: gaussian
   epsilon: 1.0
@@ -126,8 +126,8 @@ fork:
   learning_rate: 0.0003
 saturation_penalty: 0.0
 demonstrations:
-  dataset: runs/data/torcs-teacher
-  pretrain_updates: 2500
+  dataset: runs/data/mix
+  pretrain_updates: 4000
   seed_replay: false
   margin: 0.8
   max_episodes: null
