@@ -11,9 +11,16 @@ from __future__ import annotations
 import re
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    field_validator,
+    model_validator,
+)
 
 from pixeldrive.actuation import PROFILE_ACTUATORS
 from pixeldrive.capture import MatchMode
@@ -39,6 +46,14 @@ def _check_region_text(value: str | None) -> str | None:
             Region.parse(value)
     except RegionError as exc:
         raise ValueError(str(exc)) from None
+    return value
+
+
+def _check_rect_text(value: str) -> str:
+    """An "x,y,w,h" rectangle of a picture (a screen's `monitor:N` has no place inside one)."""
+    if value.strip().startswith("monitor:"):
+        raise ValueError(f"expected 'x,y,w,h' in the picture's pixels, got {value!r}")
+    _check_region_text(value)
     return value
 
 
@@ -238,10 +253,9 @@ class GameProfile(_Strict):
     region: str | None = None  # or a fixed screen region "x,y,w,h" / "monitor:N"
     crop: str | None = None  # "x,y,w,h" inside the window's client area (leave out a HUD)
     # "x,y,w,h" rectangles of the captured picture (the crop's pixels where there is one)
-    # blanked (black) in the agent's observations: HUD
-    # parts that echo the agent's own controls (a gauge of steer and pedals), which it would
-    # learn to copy instead of the road
-    mask: list[str] = Field(default_factory=list)
+    # blanked (black) in the agent's observations: HUD parts that echo the agent's own
+    # controls (a gauge of steer and pedals), which it would learn to copy instead of the road
+    mask: list[Annotated[str, AfterValidator(_check_rect_text)]] = Field(default_factory=list)
     actuator: Literal[PROFILE_ACTUATORS] = "xtest"
     keys: KeysConfig = Field(default_factory=KeysConfig)
     gamepad: GamepadConfig = Field(default_factory=GamepadConfig)
@@ -264,19 +278,12 @@ class GameProfile(_Strict):
 
     _check_region = field_validator("region", "crop")(_check_region_text)
 
-    @field_validator("mask")
-    @classmethod
-    def _mask(cls, value: list[str]) -> list[str]:
-        for i, rect in enumerate(value):
-            parts = rect.split(",")
-            if len(parts) != 4 or not all(p.strip().isdigit() for p in parts):
-                raise ValueError(f"mask.{i}: expected 'x,y,w,h' in window pixels, got {rect!r}")
-        return value
-
     @property
     def mask_rects(self) -> list[tuple[int, int, int, int]]:
         """`mask` as (x, y, w, h) tuples."""
-        return [tuple(int(p) for p in r.split(",")) for r in self.mask]  # type: ignore[misc]
+        from pixeldrive.capture import Region
+
+        return [(r.left, r.top, r.width, r.height) for r in map(Region.parse, self.mask)]
 
     @model_validator(mode="after")
     def _target(self) -> GameProfile:

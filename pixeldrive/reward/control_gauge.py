@@ -15,6 +15,8 @@ the observations.
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -33,16 +35,13 @@ class ControlGaugeConfig(BaseModel):
     dead_px: int = Field(2, ge=0, le=50)  # bars are drawn over each other this close to the origin
     # 1: a steer bar to the right of the origin is a right turn (pixeldrive's + steer); -1:
     # it is a left turn
-    steer_right: int = 1
+    steer_right: Literal[1, -1] = 1
 
 
 class ControlGauge:
     """Frames → (steer, accel, brake) as the game's gauge shows them (steer + right)."""
 
     def __init__(self, config: ControlGaugeConfig) -> None:
-        if config.steer_right not in (-1, 1):
-            raise ValueError(f"control_gauge.steer_right: must be 1 or -1, got "
-                             f"{config.steer_right}")
         self.config = config
 
     def _ink(self, patch: np.ndarray) -> np.ndarray:
