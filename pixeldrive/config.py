@@ -184,6 +184,19 @@ class OptimizerConfig(_Strict):
     decay_steps: int | None = Field(None, ge=1)
 
 
+class ViewShiftConfig(_Strict):
+    """Recovery labels synthesized by re-drawing demonstrated frames off the driver's line
+    (`agents.augment.ViewShift`): continuous agents, image frames of a flat-road view."""
+    horizon_row: float = Field(..., ge=0.0, lt=1.0)  # fraction of the height from the top
+    # the largest sideways offset (the bottom row's shift) and yaw (the whole scene's shift),
+    # as fractions of the frame's width
+    max_offset: float = Field(0.1, ge=0.0, le=0.5)
+    max_yaw: float = Field(0.05, ge=0.0, le=0.5)
+    # steer added per unit of offset and of yaw (fractions of the width): back to the line
+    steer_per_offset: float = Field(1.0, ge=0.0)
+    steer_per_yaw: float = Field(2.0, ge=0.0)
+
+
 class DemonstrationConfig(_Strict):
     dataset: str  # a dataset folder recorded with `pixeldrive record`
     pretrain_updates: int = Field(2000, ge=0)  # supervised + TD steps before the first env step
@@ -197,6 +210,7 @@ class DemonstrationConfig(_Strict):
     # DDPG/TD3: keep cloning during RL (TD3+BC): the actor loss becomes
     # −Q/mean|Q| + bc_weight·MSE(actor, demonstrated controls) on a demonstration batch
     bc_weight: float = Field(0.0, ge=0.0)
+    view_shift: ViewShiftConfig | None = None  # synthetic recoveries in the cloning batches
 
 
 class TD3Config(_Strict):
@@ -305,6 +319,11 @@ class TrainConfig(_Strict):
             fail("env.reward", "the estimator reads perspective views; use the chase or driver "
                  "camera")
         rm = self.replay_memory
+        d = self.demonstrations
+        if d is not None and d.view_shift is not None and (
+                self.discrete or self.env.obs_type == "state"):
+            fail("demonstrations.view_shift", "view shifts re-draw image frames and correct a "
+                 "continuous steer: use a continuous algorithm on pixels, or remove it")
         if rm.random_flip and self.env.obs_type == "state":
             fail("replay_memory.random_flip", "mirroring flips image pixels; the state "
                  "observation has none (set obs_type: pixels or random_flip: false)")

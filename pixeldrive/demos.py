@@ -25,12 +25,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .agents import Agent
+from .agents.augment import ViewShift
 from .agents.replay import ReplayMemory
 from .data import Dataset
 from .fileio import atomic_write_text
 
 if TYPE_CHECKING:
-    from .config import TrainConfig
+    from .config import TrainConfig, ViewShiftConfig
     from .train import Trainer
 
 
@@ -120,15 +121,16 @@ def fill_memory(memory: ReplayMemory, demos: Demonstrations) -> int:
 
 def demo_memory(demos: Demonstrations, obs_shape: Sequence[int], discrete: bool,
                 n_step: int, gamma: float, seed: int, random_shift: int = 0,
-                mirror_action: Callable[[np.ndarray], np.ndarray] | None = None
-                ) -> ReplayMemory:
+                mirror_action: Callable[[np.ndarray], np.ndarray] | None = None,
+                view_shift: ViewShift | None = None) -> ReplayMemory:
     """The demonstrations in a replay memory that samples them with the run's augmentations
-    (`mirror_action`: half of each batch mirrored, see `replay_memory.random_flip`)."""
+    (`mirror_action`: half of each batch mirrored, see `replay_memory.random_flip`;
+    `view_shift`: synthetic recoveries, see `demonstrations.view_shift`)."""
     memory = ReplayMemory(len(demos) + 1, tuple(obs_shape),
                           action_shape=() if discrete else (3,),
                           action_dtype=np.int64 if discrete else np.float32, seed=seed,
                           n_step=n_step, gamma=gamma, random_shift=random_shift,
-                          mirror_action=mirror_action)
+                          mirror_action=mirror_action, view_shift=view_shift)
     fill_memory(memory, demos)
     return memory
 
@@ -170,6 +172,16 @@ def action_agreement(agent: Agent, demos: Demonstrations, table: np.ndarray | No
             "mean": float(per.mean()), "all": float(close.all(axis=1).mean())}
 
 
+def view_shift_for(vs: ViewShiftConfig | None, demos: Demonstrations) -> ViewShift | None:
+    """The configured view shift, its static pixels found on up to 2,000 of the frames."""
+    if vs is None or not len(demos):
+        return None
+    pick = np.linspace(0, len(demos) - 1, min(2000, len(demos))).astype(int)
+    static = ViewShift.static_pixels(np.stack([demos.obs[i][-1] for i in pick]))
+    return ViewShift(vs.horizon_row, vs.max_offset, vs.max_yaw, vs.steer_per_offset,
+                     vs.steer_per_yaw, static)
+
+
 def cloning_memory(agent: Agent, cfg: TrainConfig, env: Any,
                    demos: Demonstrations | None = None) -> ReplayMemory:
     """The demonstrations as a replay memory; with `bc_weight`, the agent's cloning source.
@@ -183,7 +195,8 @@ def cloning_memory(agent: Agent, cfg: TrainConfig, env: Any,
     rm = cfg.replay_memory
     memory = demo_memory(demos, obs_shape, cfg.discrete, rm.n_step, cfg.discount_factor,
                          cfg.seed, rm.random_shift,
-                         mirror_action(env, cfg.discrete) if rm.random_flip else None)
+                         mirror_action(env, cfg.discrete) if rm.random_flip else None,
+                         view_shift_for(d.view_shift, demos))
     if d.bc_weight:
         size = d.batch_size or cfg.replay_memory.sample_size
         agent.bc_batches = lambda: memory.sample(size)

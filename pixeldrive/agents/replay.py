@@ -34,7 +34,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike
 
-from .augment import mirror_half, shift_stacks
+from .augment import ViewShift, mirror_half, shift_stacks
 from .batch import Batch
 
 Mode = Literal["buffer", "online", "combined"]
@@ -71,6 +71,7 @@ class ReplayMemory:
         frame_capacity: int | None = None,
         random_shift: int = 0,
         mirror_action: Callable[[np.ndarray], np.ndarray] | None = None,
+        view_shift: ViewShift | None = None,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
@@ -98,6 +99,10 @@ class ReplayMemory:
             raise ValueError(f"mirroring flips image pixels, observations of shape "
                              f"{self.obs_shape} are not images")
         self.mirror_action = mirror_action
+        if view_shift is not None and (len(self.obs_shape) != 3 or self.action_shape != (3,)):
+            raise ValueError("view shifts move image pixels and correct a continuous steer; "
+                             f"observations {self.obs_shape}, actions {self.action_shape}")
+        self.view_shift = view_shift
         # its own stream: shifting leaves the sampled indices as they would be without it
         self._shift_rng = np.random.default_rng(None if seed is None else seed + 7919)
 
@@ -285,6 +290,8 @@ class ReplayMemory:
             ids = np.concatenate([obs_ids, next_ids], axis=1) % self.frame_capacity
             frames = self._frames[ids]
             actions = self._actions[slots]
+            if self.view_shift is not None:
+                frames, actions = self.view_shift(frames, actions, self._shift_rng)
             if self.mirror_action is not None:
                 frames, actions = mirror_half(frames, actions, self.mirror_action,
                                               self._shift_rng)

@@ -180,3 +180,28 @@ def test_random_flip_mirrors_half_of_each_cloning_batch(expert_dataset):
             np.testing.assert_allclose(action, demos.controls[i] * [-1, 1, 1])
             flipped += 1
     assert 80 < flipped < 176, "about half of a batch is mirrored"
+
+
+def test_view_shift_is_refused_for_the_dqn_family(expert_dataset):
+    from pixeldrive.config import ConfigError
+
+    with pytest.raises(ConfigError, match="view_shift"):
+        load_config("ddqn", {**SMALL, "demonstrations": {
+            "dataset": str(expert_dataset), "view_shift": {"horizon_row": 0.5}}})
+
+
+def test_view_shift_reaches_the_cloning_memory(expert_dataset):
+    from pixeldrive.demos import cloning_memory
+
+    cfg = load_config("td3", {**SMALL, "demonstrations": {
+        "dataset": str(expert_dataset),
+        "view_shift": {"horizon_row": 0.4, "max_offset": 0.2, "max_yaw": 0.0,
+                       "steer_per_offset": 1.0}}})
+    env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps)
+    memory = cloning_memory(build_agent(cfg, env, "cpu"), cfg, env)
+    assert memory.view_shift is not None and memory.view_shift.horizon_row == 0.4
+    demos = load_demonstrations(str(expert_dataset), env.observation_space.shape, None)
+    recorded = set(np.round(demos.controls[:, 0], 5))
+    steer = memory.sample(64).actions[:, 0]
+    assert sum(round(float(s), 5) not in recorded for s in steer) > 48, \
+        "the steers carry the corrections"
