@@ -211,6 +211,17 @@ class DemonstrationConfig(_Strict):
     # −Q/mean|Q| + bc_weight·MSE(actor, demonstrated controls) on a demonstration batch
     bc_weight: float = Field(0.0, ge=0.0)
     view_shift: ViewShiftConfig | None = None  # synthetic recoveries in the cloning batches
+    # DDPG/TD3: the cloning loss's weight of each control (steer, accel, brake), scaled to
+    # mean 1; "balanced": each weighted by 1 / its variance in the demonstrations, so a
+    # steer that varies little counts as much as pedals that vary a lot. None: equal.
+    control_weights: Literal["balanced"] | tuple[float, float, float] | None = None
+
+    @field_validator("control_weights")
+    @classmethod
+    def _weights(cls, v: Any) -> Any:
+        if isinstance(v, tuple) and (min(v) < 0 or sum(v) <= 0):
+            raise ValueError("weights must be ≥ 0 and not all 0")
+        return v
 
 
 class TD3Config(_Strict):
@@ -320,6 +331,9 @@ class TrainConfig(_Strict):
                  "camera")
         rm = self.replay_memory
         d = self.demonstrations
+        if d is not None and d.control_weights is not None and self.discrete:
+            fail("demonstrations.control_weights", "weights of continuous controls; the DQN "
+                 "family clones with a margin loss over its discrete actions: remove it")
         if d is not None and d.view_shift is not None and (
                 self.discrete or self.env.obs_type == "state"):
             fail("demonstrations.view_shift", "view shifts re-draw image frames and correct a "

@@ -172,6 +172,17 @@ def action_agreement(agent: Agent, demos: Demonstrations, table: np.ndarray | No
             "mean": float(per.mean()), "all": float(close.all(axis=1).mean())}
 
 
+def control_weights(weights: str | Sequence[float], controls: np.ndarray) -> np.ndarray:
+    """The cloning loss's per-control weights, mean 1: as given, or "balanced" (1 / each
+    control's variance over the demonstrated `controls`, a floor of 1e-4 for one that never
+    moves)."""
+    if isinstance(weights, str):
+        w = 1.0 / np.maximum(np.asarray(controls, np.float64).var(axis=0), 1e-4)
+    else:
+        w = np.asarray(weights, np.float64)
+    return (w / w.mean()).astype(np.float32)
+
+
 def view_shift_for(vs: ViewShiftConfig | None, demos: Demonstrations) -> ViewShift | None:
     """The configured view shift, its static pixels found on up to 2,000 of the frames."""
     if vs is None or not len(demos):
@@ -197,6 +208,8 @@ def cloning_memory(agent: Agent, cfg: TrainConfig, env: Any,
                          cfg.seed, rm.random_shift,
                          mirror_action(env, cfg.discrete) if rm.random_flip else None,
                          view_shift_for(d.view_shift, demos))
+    if d.control_weights is not None:
+        agent.bc_control_weights = control_weights(d.control_weights, demos.controls)
     if d.bc_weight:
         size = d.batch_size or cfg.replay_memory.sample_size
         agent.bc_batches = lambda: memory.sample(size)

@@ -120,6 +120,9 @@ class DDPGAgent(Agent):
         # controls the actor keeps imitating during RL
         self.bc_batches: Callable[[], Batch] | None = None
         self.bc_weight = 0.0
+        # per-control weights of the cloning loss (steer, accel, brake; mean 1), set from
+        # demonstrations.control_weights; None: the plain mean squared error
+        self.bc_control_weights: np.ndarray | None = None
 
     @torch.no_grad()
     def policy(self, obs: np.ndarray) -> np.ndarray:
@@ -214,10 +217,20 @@ class DDPGAgent(Agent):
                                                 self.cfg.optimizers()["actor"])
         obs = torch.from_numpy(np.ascontiguousarray(batch.obs)).to(self.device)
         target = torch.from_numpy(np.ascontiguousarray(batch.actions)).float().to(self.device)
-        loss = nn.functional.mse_loss(self.ac.actor(obs), target)
+        loss = self._cloning_loss(self.ac.actor(obs), target)
         clip_and_step(loss, self._bc_optimizer, list(self.ac.actor.parameters()),
                       self.cfg.clip_grad_norm)
         return {**metrics, "loss": loss.item()}
+
+    def _cloning_loss(self, predicted: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        """Mean squared error to the demonstrated controls, each control weighted by
+        `bc_control_weights` (mean 1, so equal weights are the plain MSE): a driver whose
+        steer varies by 0.05 and pedals by 0.4 would otherwise be cloned for its pedals."""
+        if self.bc_control_weights is None:
+            return nn.functional.mse_loss(predicted, target)
+        w = torch.as_tensor(self.bc_control_weights, dtype=predicted.dtype,
+                            device=predicted.device)
+        return ((predicted - target) ** 2 * w).mean()
 
     def _actor_step(self, obs: torch.Tensor, critic_f) -> float:
         ac = self.ac
@@ -249,7 +262,7 @@ class DDPGAgent(Agent):
             d_obs = torch.from_numpy(np.ascontiguousarray(demo.obs)).to(self.device)
             d_act = torch.from_numpy(np.ascontiguousarray(demo.actions)).float().to(self.device)
             # like the Q term, never through a shared encoder (the actor optimizer leaves it out)
-            bc = nn.functional.mse_loss(ac.actor(d_obs, detach_features=ac.shares_encoder), d_act)
+            bc = self._cloning_loss(ac.actor(d_obs, detach_features=ac.shares_encoder), d_act)
             loss = -q.mean() / q.abs().mean().detach().clamp_min(1e-6) + self.bc_weight * bc
         forecast = self._forecast_actor_loss(obs)
         if forecast is not None:

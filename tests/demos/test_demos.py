@@ -205,3 +205,44 @@ def test_view_shift_reaches_the_cloning_memory(expert_dataset):
     steer = memory.sample(64).actions[:, 0]
     assert sum(round(float(s), 5) not in recorded for s in steer) > 48, \
         "the steers carry the corrections"
+
+
+def test_balanced_control_weights_are_inverse_variances_scaled_to_mean_one():
+    from pixeldrive.demos import control_weights
+
+    # steer ±0.1 (variance 0.01), accel ±0.2 (0.04), brake never moves (floor 1e-4)
+    controls = np.array([[0.1, 0.2, 0.0], [-0.1, -0.2, 0.0]] * 5)
+    # 1/var = 100, 25, 10000; their mean 3375
+    np.testing.assert_allclose(control_weights("balanced", controls),
+                               [100 / 3375, 25 / 3375, 10000 / 3375], rtol=1e-5)
+    np.testing.assert_allclose(control_weights((2.0, 1.0, 0.0), controls), [2, 1, 0])
+
+
+def test_the_cloning_loss_weights_each_control(expert_dataset):
+    cfg = load_config("td3", {**SMALL, "demonstrations": {
+        "dataset": str(expert_dataset), "control_weights": "balanced"}})
+    env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps)
+    agent = build_agent(cfg, env, "cpu")
+    predicted = torch.tensor([[0.1, 0.5, 0.0], [0.0, 0.5, 0.0]])
+    target = torch.tensor([[0.0, 0.3, 0.3], [0.0, 0.5, 0.0]])
+    # squared errors 0.01, 0.04, 0.09 in the first row, none in the second
+    assert agent._cloning_loss(predicted, target).item() == pytest.approx(0.14 / 6)
+    agent.bc_control_weights = np.array([2.0, 1.0, 0.0], np.float32)
+    assert agent._cloning_loss(predicted, target).item() == pytest.approx(0.06 / 6)
+
+    from pixeldrive.demos import cloning_memory
+    cloning_memory(agent, cfg, env)
+    demos = load_demonstrations(str(expert_dataset), env.observation_space.shape, None)
+    inverse = 1 / np.maximum(demos.controls.var(axis=0), 1e-4)
+    np.testing.assert_allclose(agent.bc_control_weights, inverse / inverse.mean(), rtol=1e-5)
+
+
+@pytest.mark.parametrize("weights, preset, match", [
+    ((1.0, -1.0, 1.0), "td3", "≥ 0"), ((0.0, 0.0, 0.0), "td3", "≥ 0"),
+    ("balanced", "ddqn", "control_weights")])
+def test_bad_control_weights_are_refused(expert_dataset, weights, preset, match):
+    from pixeldrive.config import ConfigError
+
+    with pytest.raises(ConfigError, match=match):
+        load_config(preset, {**SMALL, "demonstrations": {"dataset": str(expert_dataset),
+                                                         "control_weights": weights}})
