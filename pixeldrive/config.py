@@ -215,6 +215,9 @@ class DemonstrationConfig(_Strict):
     # mean 1; "balanced": each weighted by 1 / its variance in the demonstrations, so a
     # steer that varies little counts as much as pedals that vary a lot. None: equal.
     control_weights: Literal["balanced"] | tuple[float, float, float] | None = None
+    # DDPG/TD3 cloning: episodes recorded by these controllers (their meta's `controller`, e.g.
+    # "game" for a game's own robot) teach the steer alone, their pedals left to the others
+    steer_only_from: list[str] = []
 
     @field_validator("control_weights")
     @classmethod
@@ -331,6 +334,11 @@ class TrainConfig(_Strict):
                  "camera")
         rm = self.replay_memory
         d = self.demonstrations
+        if d is not None and d.steer_only_from and (self.discrete or d.pretrain_td
+                                                    or d.seed_replay):
+            fail("demonstrations.steer_only_from", "clones the steer alone of some episodes: "
+                 "DDPG/TD3 with pretrain_td: false and seed_replay: false (a TD loss needs "
+                 "every control of a transition)")
         if d is not None and d.control_weights is not None and self.discrete:
             fail("demonstrations.control_weights", "weights of continuous controls; the DQN "
                  "family clones with a margin loss over its discrete actions: remove it")

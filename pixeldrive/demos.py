@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -47,6 +47,8 @@ class Demonstrations:
     terminated: np.ndarray
     truncated: np.ndarray
     episodes: np.ndarray  # episode index of each transition
+    # the controller that drove each episode, from its recording's meta ("expert", "game"…)
+    controllers: dict[int, str] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.rewards)
@@ -63,7 +65,16 @@ class Demonstrations:
         return Demonstrations([self.obs[i] for i in idx], self.actions[idx], self.controls[idx],
                               self.rewards[idx],
                               [self.next_obs[i] for i in idx], self.terminated[idx],
-                              self.truncated[idx], self.episodes[idx])
+                              self.truncated[idx], self.episodes[idx], self.controllers)
+
+    def pedals_unsupervised(self, controllers: Sequence[str]) -> Demonstrations:
+        """A copy whose accel and brake are NaN in the episodes driven by `controllers`: the
+        cloning loss then learns only their steer (`demonstrations.steer_only_from`)."""
+        drop = [e for e, c in self.controllers.items() if c in set(controllers)]
+        actions = self.actions.astype(np.float32, copy=True)
+        actions[np.isin(self.episodes, drop), 1:] = np.nan
+        return Demonstrations(self.obs, actions, self.controls, self.rewards, self.next_obs,
+                              self.terminated, self.truncated, self.episodes, self.controllers)
 
 
 def load_demonstrations(path: str, obs_shape: Sequence[int], action_table: np.ndarray | None,
@@ -76,12 +87,14 @@ def load_demonstrations(path: str, obs_shape: Sequence[int], action_table: np.nd
     ds = Dataset(path)
     stack = int(obs_shape[0])
     obs, next_obs, actions, rewards, term, trunc, episodes = [], [], [], [], [], [], []
+    controllers: dict[int, str] = {}
     for k, ep in enumerate(ds.episodes()):
         if max_episodes is not None and k >= max_episodes:
             break
         if tuple(ep.frames.shape[1:]) != tuple(obs_shape[1:]):
             raise ValueError(f"demonstrations {path}: episode {ep.index} has "
                              f"{ep.frames.shape[1:]} frames, the agent sees {tuple(obs_shape[1:])}")
+        controllers[ep.index] = str(ep.meta.get("controller", ""))
         for step in ep.transitions(stack):
             obs.append(step.obs)
             next_obs.append(step.next_obs)
@@ -98,7 +111,7 @@ def load_demonstrations(path: str, obs_shape: Sequence[int], action_table: np.nd
         acts = nearest_rows(action_table, controls)
     return Demonstrations(obs, acts, controls, np.asarray(rewards, np.float32), next_obs,
                           np.asarray(term, bool), np.asarray(trunc, bool),
-                          np.asarray(episodes, np.int64))
+                          np.asarray(episodes, np.int64), controllers)
 
 
 def nearest_rows(table: np.ndarray, controls: np.ndarray) -> np.ndarray:
@@ -204,6 +217,8 @@ def cloning_memory(agent: Agent, cfg: TrainConfig, env: Any,
     if demos is None:
         demos = load_demonstrations(d.dataset, obs_shape, None, d.max_episodes)
     rm = cfg.replay_memory
+    if d.steer_only_from:
+        demos = demos.pedals_unsupervised(d.steer_only_from)
     memory = demo_memory(demos, obs_shape, cfg.discrete, rm.n_step, cfg.discount_factor,
                          cfg.seed, rm.random_shift,
                          mirror_action(env, cfg.discrete) if rm.random_flip else None,

@@ -225,12 +225,16 @@ class DDPGAgent(Agent):
     def _cloning_loss(self, predicted: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
         """Mean squared error to the demonstrated controls, each control weighted by
         `bc_control_weights` (mean 1, so equal weights are the plain MSE): a driver whose
-        steer varies by 0.05 and pedals by 0.4 would otherwise be cloned for its pedals."""
-        if self.bc_control_weights is None:
-            return nn.functional.mse_loss(predicted, target)
-        w = torch.as_tensor(self.bc_control_weights, dtype=predicted.dtype,
-                            device=predicted.device)
-        return ((predicted - target) ** 2 * w).mean()
+        steer varies by 0.05 and pedals by 0.4 would otherwise be cloned for its pedals.
+        NaN targets are left out of the mean."""
+        w = torch.ones(predicted.shape[-1], dtype=predicted.dtype, device=predicted.device)
+        if self.bc_control_weights is not None:
+            w = torch.as_tensor(self.bc_control_weights, dtype=predicted.dtype,
+                                device=predicted.device)
+        # a NaN target is a control the demonstration does not teach (steer_only_from)
+        taught = torch.isfinite(target)
+        error = torch.where(taught, predicted - target, torch.zeros_like(predicted))
+        return (error ** 2 * w).sum() / (taught * w).sum().clamp_min(1e-12) * w.mean()
 
     def _actor_step(self, obs: torch.Tensor, critic_f) -> float:
         ac = self.ac

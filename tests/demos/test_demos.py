@@ -246,3 +246,59 @@ def test_bad_control_weights_are_refused(expert_dataset, weights, preset, match)
     with pytest.raises(ConfigError, match=match):
         load_config(preset, {**SMALL, "demonstrations": {"dataset": str(expert_dataset),
                                                          "control_weights": weights}})
+
+
+@pytest.fixture(scope="module")
+def two_teacher_dataset(tmp_path_factory):
+    """Two episodes by the expert, then one by a 'game' driver (random here)."""
+    path = tmp_path_factory.mktemp("demos") / "two"
+    env = RaceEnv(track_seed="oval", size=64, start="random", max_steps=40)
+    writer = writer_for_env(path, env, source="sim")
+    record(env, sim_controller("expert", env, 0), 2, writer, seed=0,
+           meta={"controller": "expert"})
+    record(env, sim_controller("random", env, 0), 1, writer, seed=5, meta={"controller": "game"})
+    writer.close()
+    return path
+
+
+def test_steer_only_episodes_keep_their_steer_and_lose_their_pedals(two_teacher_dataset):
+    demos = load_demonstrations(str(two_teacher_dataset), (4, 64, 64), None)
+    assert demos.controllers == {0: "expert", 1: "expert", 2: "game"}
+    part = demos.pedals_unsupervised(["game"])
+    game = demos.episodes == 2
+    assert game.any() and (~game).any()
+    assert np.isnan(part.actions[game, 1:]).all()
+    np.testing.assert_array_equal(part.actions[game, 0], demos.actions[game, 0])
+    np.testing.assert_array_equal(part.actions[~game], demos.actions[~game])
+    assert not np.isnan(demos.actions).any(), "the loaded demonstrations are left as they were"
+
+
+def test_a_nan_target_is_left_out_of_the_cloning_loss(expert_dataset):
+    cfg = load_config("td3", {**SMALL, "demonstrations.dataset": str(expert_dataset)})
+    env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps)
+    agent = build_agent(cfg, env, "cpu")
+    predicted = torch.tensor([[0.1, 0.5, 0.0], [0.0, 0.5, 0.9]])
+    target = torch.tensor([[0.0, np.nan, np.nan], [0.0, 0.5, 0.0]])
+    # taught: 0.01 (steer of row 1), 0, 0, 0.81 (brake of row 2): their mean over 4
+    assert agent._cloning_loss(predicted, target).item() == pytest.approx(0.82 / 4)
+    agent.bc_control_weights = np.array([2.0, 0.5, 0.5], np.float32)
+    # (2 * 0.01 + 2 * 0 + 0.5 * 0 + 0.5 * 0.81) / (2 + 2 + 0.5 + 0.5) * mean(w) = 1
+    assert agent._cloning_loss(predicted, target).item() == pytest.approx(0.425 / 5)
+
+
+def test_steer_only_from_reaches_the_cloning_memory_and_needs_cloning_alone(
+        two_teacher_dataset):
+    from pixeldrive.config import ConfigError
+    from pixeldrive.demos import cloning_memory
+
+    demo = {"dataset": str(two_teacher_dataset), "steer_only_from": ["game"],
+            "pretrain_td": False, "seed_replay": False}
+    cfg = load_config("td3", {**SMALL, "demonstrations": demo})
+    env = make_env(cfg.env, cfg.discrete, cfg.num_max_steps)
+    memory = cloning_memory(build_agent(cfg, env, "cpu"), cfg, env)
+    actions = memory.sample(512).actions
+    share = np.isnan(actions[:, 1]).mean()
+    assert 0.15 < share < 0.6 and np.isfinite(actions[:, 0]).all()
+    for bad in ({"pretrain_td": True}, {"seed_replay": True}):
+        with pytest.raises(ConfigError, match="steer_only_from"):
+            load_config("td3", {**SMALL, "demonstrations": {**demo, **bad}})
