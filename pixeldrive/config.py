@@ -334,18 +334,12 @@ class TrainConfig(_Strict):
                  "camera")
         rm = self.replay_memory
         d = self.demonstrations
-        if d is not None and d.steer_only_from and (self.discrete or d.pretrain_td
-                                                    or d.seed_replay):
+        if d is not None and d.steer_only_from and (d.pretrain_td or d.seed_replay):
             fail("demonstrations.steer_only_from", "clones the steer alone of some episodes: "
-                 "DDPG/TD3 with pretrain_td: false and seed_replay: false (a TD loss needs "
-                 "every control of a transition)")
-        if d is not None and d.control_weights is not None and self.discrete:
-            fail("demonstrations.control_weights", "weights of continuous controls; the DQN "
-                 "family clones with a margin loss over its discrete actions: remove it")
-        if d is not None and d.view_shift is not None and (
-                self.discrete or self.env.obs_type == "state"):
-            fail("demonstrations.view_shift", "view shifts re-draw image frames and correct a "
-                 "continuous steer: use a continuous algorithm on pixels, or remove it")
+                 "set pretrain_td and seed_replay to false (a TD loss needs every control)")
+        if d is not None and d.view_shift is not None and self.env.obs_type == "state":
+            fail("demonstrations.view_shift", "view shifts re-draw image frames; the state "
+                 "observation has none (set obs_type: pixels or remove it)")
         if rm.random_flip and self.env.obs_type == "state":
             fail("replay_memory.random_flip", "mirroring flips image pixels; the state "
                  "observation has none (set obs_type: pixels or random_flip: false)")

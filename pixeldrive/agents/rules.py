@@ -27,6 +27,10 @@ def discrete_actions(cfg: TrainConfig) -> None:
     if cfg.demonstrations and cfg.demonstrations.bc_weight:
         fail("demonstrations.bc_weight", f"cloning during RL is for ddpg/td3; {alg} "
              "imitates through its margin loss in pretraining")
+    for name in ("control_weights", "view_shift", "steer_only_from"):
+        if cfg.demonstrations and getattr(cfg.demonstrations, name):
+            fail(f"demonstrations.{name}", f"clones continuous controls (ddpg/td3); {alg} "
+                 "imitates through its margin loss over discrete actions: remove it")
     if cfg.network.brake_releases_throttle:
         fail("network.brake_releases_throttle", f"for ddpg/td3's actor; {alg}"
              " picks from env.discrete's actions")
