@@ -70,7 +70,8 @@ class Demonstrations:
     def pedals_unsupervised(self, controllers: Sequence[str]) -> Demonstrations:
         """A copy whose accel and brake are NaN in the episodes driven by `controllers`: the
         cloning loss then learns only their steer (`demonstrations.steer_only_from`)."""
-        drop = [e for e, c in self.controllers.items() if c in set(controllers)]
+        names = set(controllers)
+        drop = [e for e, c in self.controllers.items() if c in names]
         actions = self.actions.astype(np.float32, copy=True)
         actions[np.isin(self.episodes, drop), 1:] = np.nan
         return Demonstrations(self.obs, actions, self.controls, self.rewards, self.next_obs,

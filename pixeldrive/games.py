@@ -23,7 +23,7 @@ from pydantic import (
 )
 
 from pixeldrive.actuation import PROFILE_ACTUATORS
-from pixeldrive.capture import MatchMode
+from pixeldrive.capture import MatchMode, Region, RegionError
 
 from .reward.control_gauge import ControlGaugeConfig
 from .road_follower import RoadFollowerConfig
@@ -39,8 +39,6 @@ class _Strict(BaseModel):
 def _check_region_text(value: str | None) -> str | None:
     if value is None:
         return None
-    from pixeldrive.capture import Region, RegionError
-
     try:
         if not value.strip().startswith("monitor:"):
             Region.parse(value)
@@ -281,8 +279,6 @@ class GameProfile(_Strict):
     @property
     def mask_rects(self) -> list[tuple[int, int, int, int]]:
         """`mask` as (x, y, w, h) tuples."""
-        from pixeldrive.capture import Region
-
         return [(r.left, r.top, r.width, r.height) for r in map(Region.parse, self.mask)]
 
     @model_validator(mode="after")

@@ -6,8 +6,9 @@ same frame (DAgger: an agent drives, the game profile's road follower says what 
 done). With `controller` "game" the game's own driver drives (the profile's
 `launch.game_driver_edits` put it in the car, our actuator sends nothing) and the controls
 stored are the ones its HUD draws (`control_gauge`). `disturb` puts drifting noise on the
-executed controls only, so a scripted teacher's dataset shows recoveries. Screen episodes are long and real-time, so a recording is sized in
-seconds or steps as well as in episodes (`RecordingBudget`). The game, the window and the
+executed controls only, so a scripted teacher's dataset shows recoveries. Screen episodes are
+long and real-time, so a recording is sized in seconds or steps as well as in episodes
+(`RecordingBudget`). The game, the window and the
 agent's frames are set up as `play --source screen` sets them (`game_session`,
 `open_screen_env`).
 """
