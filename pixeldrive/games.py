@@ -25,6 +25,7 @@ from pydantic import (
 from pixeldrive.actuation import PROFILE_ACTUATORS
 from pixeldrive.capture import MatchMode, Region, RegionError
 
+from .line_teacher import LineTeacherConfig
 from .reward.control_gauge import ControlGaugeConfig
 from .road_follower import RoadFollowerConfig
 from .validation import ConfigError, read_yaml, validate_model
@@ -269,6 +270,9 @@ class GameProfile(_Strict):
     # a scripted driver that follows the road in the picture (pixeldrive.road_follower), the
     # teacher for imitation on this game; None: the game has none
     road_follower: RoadFollowerConfig | None = None
+    # how `dataset relabel` registers frames against the game's robot drives and labels them
+    # (pixeldrive.line_teacher); None: the game has no reference driver to relabel with
+    line_teacher: LineTeacherConfig | None = None
     # where the HUD draws the driver's controls (pixeldrive.reward.control_gauge): the stored
     # controls of `record --controller game`; None: the game draws none
     control_gauge: ControlGaugeConfig | None = None

@@ -10,7 +10,7 @@ import numpy as np
 from rich.markup import escape
 
 from .common import HelpFormatter, console, human_size, progress_bar
-from .dataset_io import run_export, run_import
+from .dataset_io import run_export, run_import, run_relabel
 
 DATASET_HELP = ("a dataset folder: manifest.json plus episodes/episode_NNNNNN.h5, one HDF5 file "
                 "per episode (docs/datasets.md)")
@@ -95,6 +95,25 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="lerobot: frames a second, for its timestamps (the sim and the game "
                    "loop run at 10)")
     x.set_defaults(func=run_export)
+    r = dsub.add_parser(
+        "relabel", help="label a screen dataset again with a reference driver's line",
+        description="DAgger with a teacher that cannot be asked live (a game's own robot): "
+        "each frame of DATASET (e.g. a clone's drives, `record --controller agent`) is "
+        "registered against the --reference drives on the same track (`record --controller "
+        "game`): the reference frame and the sideways offset and yaw that make it look like "
+        "this one. Its new controls are the reference driver's steer there, corrected back to "
+        "its line, and the pedals that hold a share of its speed there (the game profile's "
+        "line_teacher section). The episodes are written to --out, frames as recorded; append "
+        "them to the training dataset and clone again (docs/torcs.md).", formatter_class=fmt)
+    r.add_argument("dataset", help="the screen dataset whose frames are relabelled")
+    r.add_argument("--reference", required=True, metavar="DIR",
+                   help="a dataset of the reference driver on the same tracks")
+    r.add_argument("--out", required=True, metavar="DIR",
+                   help="dataset folder for the relabelled episodes (created, or appended to)")
+    r.add_argument("--game", metavar="PROFILE", help="the profile whose line_teacher settings "
+                   "apply (default: the one the dataset was recorded with)")
+    r.add_argument("--force", action="store_true", help="replace an existing dataset in --out")
+    r.set_defaults(func=run_relabel)
     d.set_defaults(func=lambda args: d.print_help() or 2)
 
 

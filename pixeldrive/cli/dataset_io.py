@@ -1,5 +1,5 @@
-"""`pixeldrive dataset import` and `dataset export`: frames into a dataset, a dataset out to
-another library's format (the parsers are in data.py)."""
+"""`pixeldrive dataset import`, `export` and `relabel`: frames into a dataset, a dataset out
+to another library's format, a dataset labelled again (the parsers are in data.py)."""
 
 from __future__ import annotations
 
@@ -55,4 +55,24 @@ def _export_lerobot(args: argparse.Namespace, on_episode) -> int:
     console.print(f"wrote LeRobot dataset {data.repo_id} ({data.meta.total_episodes} episodes, "
                   f"{data.meta.total_frames} frames at {data.fps} fps) in {data.root}; read it "
                   f"with LeRobotDataset('{data.repo_id}', root='{data.root}') (docs/ecosystem.md)")
+    return 0
+
+
+def run_relabel(args: argparse.Namespace) -> int:
+    from ..data import Dataset
+    from ..games import load_profile
+    from ..relabel import RelabelError, relabel_dataset
+
+    game = args.game or Dataset(args.dataset).manifest.get("game_profile")
+    if not game:
+        raise RelabelError(f"{args.dataset} names no game profile; give --game")
+    profile = load_profile(game)
+    if profile.line_teacher is None:
+        raise RelabelError(f"game profile {profile.name!r} has no line_teacher section; add "
+                           f"one (its fields are in docs/torcs.md), even empty: line_teacher: {{}}")
+    s = relabel_dataset(args.dataset, args.reference, args.out, profile.line_teacher,
+                        force=args.force, progress=console.print)
+    tracks = ", ".join(f"{t} {n}" for t, n in s.tracks.items())
+    console.print(f"relabelled {s.episodes} episodes ({s.steps} steps: {tracks}) into "
+                  f"{args.out}; median match cost {s.median_cost:.4f}")
     return 0

@@ -1,0 +1,139 @@
+"""`relabel_dataset`: a screen dataset's frames labelled again by the `LineTeacher`, against a
+reference dataset of the same game (its robot's drives), track by track.
+
+The DAgger loop for a teacher that cannot be asked live: the student drives and records its
+own frames (`record --controller agent`), then each frame gets the reference driver's
+command at the place it shows, corrected back to that driver's line; the relabelled episodes
+are written to another dataset (or appended to the training one), frames and everything else
+as recorded, the controls replaced, and each step's `info` gaining the match (`line_index`,
+`line_offset`, `line_yaw`, `line_cost`).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .data import Dataset, DatasetWriter
+from .data.reader import Episode
+from .line_teacher import LineTeacher, LineTeacherConfig, ReferenceDrive
+
+
+class RelabelError(ValueError):
+    """A dataset that cannot be relabelled, with what to do about it."""
+
+
+def _speeds(ep: Episode, n: int) -> np.ndarray:
+    """The HUD's speed (km/h) on the first n frames of an episode; NaN where unread."""
+    out = np.full(n, np.nan)
+    for k in range(n):
+        hud = ep.info(k).get("hud") or {}
+        if isinstance(hud, dict) and hud.get("speed") is not None:
+            out[k] = float(hud["speed"])
+    return out
+
+
+def reference_drive(dataset: Dataset, track: str) -> ReferenceDrive:
+    """The episodes of `dataset` recorded on `track`, end to end, as one reference."""
+    frames, actions, speeds, starts = [], [], [], []
+    n = 0
+    seen: set[str] = set()
+    for ep in dataset.episodes():
+        seen.add(str(ep.meta.get("track")))
+        if ep.meta.get("track") != track or ep.steps == 0:
+            continue
+        starts.append(n)
+        frames.append(ep.frames[:ep.steps])
+        actions.append(ep.actions)
+        speeds.append(_speeds(ep, ep.steps))
+        n += ep.steps
+    if not frames:
+        raise RelabelError(f"the reference {dataset.root} has no episode on track {track!r} "
+                           f"(it has: {', '.join(sorted(seen)) or 'none'}); record the game's driver "
+                           f"there first: pixeldrive record --source screen --controller game "
+                           f"--track {track} --out {dataset.root}")
+    return ReferenceDrive(np.concatenate(frames), np.concatenate(actions).astype(np.float32),
+                          np.concatenate(speeds), tuple(starts))
+
+
+@dataclass
+class RelabelSummary:
+    episodes: int
+    steps: int
+    tracks: dict[str, int]
+    median_cost: float
+
+
+def relabel_dataset(source: str | os.PathLike, reference: str | os.PathLike,
+                    out: str | os.PathLike, config: LineTeacherConfig, *,
+                    force: bool = False,
+                    progress: Callable[[str], None] | None = None) -> RelabelSummary:
+    """Writes every episode of `source`, its controls replaced by the line teacher's labels
+    against `reference` on the episode's track, into `out` (created or appended to)."""
+    src, ref = Dataset(source), Dataset(reference)
+    for name, d in (("the dataset", src), ("the reference", ref)):
+        if d.manifest.get("source") != "screen":
+            raise RelabelError(f"{name} {d.root} holds {d.manifest.get('source')!r} frames; "
+                               f"relabelling registers screen recordings of a game")
+    games = src.manifest.get("game_profile"), ref.manifest.get("game_profile")
+    if games[0] != games[1]:
+        raise RelabelError(f"the dataset is of {games[0]!r} and the reference of {games[1]!r}; "
+                           f"a reference must show the same game")
+    if Path(out).resolve() == Path(source).resolve():
+        raise RelabelError("--out must not be the dataset being relabelled (its controls are "
+                           "read while the new ones are written); name another folder")
+    m = src.manifest
+    frames = m["frames"]
+    teachers: dict[str, LineTeacher] = {}
+    tracks: dict[str, int] = {}
+    costs: list[float] = []
+    steps = episodes = 0
+    with DatasetWriter(out, source="screen", frame_shape=(frames["height"], frames["width"]),
+                       stack=frames["stack"], force=force, preprocessing=m.get("preprocessing"),
+                       game_profile=m.get("game_profile"), env_spec=m.get("env_spec"),
+                       discrete=(m.get("actions") or {}).get("discrete"),
+                       rewards=m.get("rewards")) as writer:
+        for ep in src.episodes():
+            track = ep.meta.get("track")
+            if track is None:
+                raise RelabelError(f"episode {ep.index} of {src.root} names no track (its "
+                                   f"meta has no 'track'); record with --track")
+            if ep.steps == 0:
+                continue
+            if track not in teachers:
+                teachers[track] = LineTeacher(reference_drive(ref, track), config)
+            labels, matches = teachers[track].label_episode(ep.frames[:ep.steps],
+                                                            list(_speeds(ep, ep.steps)))
+            _write(writer, ep, labels, matches, str(reference))
+            costs.extend(mt.cost for mt in matches)
+            tracks[track] = tracks.get(track, 0) + ep.steps
+            steps += ep.steps
+            episodes += 1
+            if progress:
+                progress(f"episode {ep.index} ({track}): {ep.steps} steps relabelled, median "
+                         f"match cost {np.median([mt.cost for mt in matches]):.4f}")
+    return RelabelSummary(episodes, steps, tracks, float(np.median(costs)) if costs else 0.0)
+
+
+def _write(writer: DatasetWriter, ep: Episode, labels: np.ndarray, matches: list,
+           reference: str) -> None:
+    meta: dict[str, Any] = {**ep.meta, "label": "line", "line_reference": reference}
+    writer.begin_episode(ep.frames[0], ep.info(0), timestamp=float(ep.timestamps[0]),
+                         seed=ep.seed, meta=meta)
+    try:
+        for t in range(ep.steps):
+            mt = matches[t]
+            info = {**ep.info(t + 1), "line_index": mt.index, "line_offset": mt.offset,
+                    "line_yaw": mt.yaw, "line_cost": mt.cost}
+            writer.add_step(labels[t], float(ep.rewards[t]), bool(ep.terminations[t]),
+                            bool(ep.truncations[t]), ep.frames[t + 1], info,
+                            timestamp=float(ep.timestamps[t + 1]))
+        writer.end_episode()
+    except BaseException:
+        writer.abort_episode()
+        raise
