@@ -34,7 +34,7 @@ import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from .agents.augment import ViewShift
+from .agents.augment import ViewShift, flat_road_shifts
 
 
 class LineTeacherConfig(BaseModel):
@@ -133,8 +133,8 @@ class LineTeacher:
         self.yaws = np.linspace(-cfg.max_yaw, cfg.max_yaw, cfg.yaws)
         o, y = np.meshgrid(self.offsets, self.yaws, indexing="ij")  # (offsets, yaws)
         self._grid_o, self._grid_y = o.ravel(), y.ravel()
-        shifts = ViewShift(cfg.horizon_row, 0.0, 0.0, 0.0, 0.0).row_shifts(
-            self._grid_o * self.width, self._grid_y * self.width, self.height)  # (G, H) px
+        shifts = flat_road_shifts(cfg.horizon_row, self._grid_o * self.width,
+                                  self._grid_y * self.width, self.height)  # (G, H) px
         self._top = int(cfg.top_row * self.height)
         rows = np.arange(self._top, self.height)
         cols = np.arange(self.width, dtype=np.float32)

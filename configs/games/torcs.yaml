@@ -165,7 +165,7 @@ road_follower:
 # relabel`): a frame is registered against the robot's frames of the same track by the
 # flat-road warp (the bumper view's horizon at half the height), then labelled with the robot's
 # steer there plus 3.8 x the yaw and 1.2 x the offset (fractions of the width; the offset's gain
-# at 72 km/h, scaled by 72 / speed), and the pedals for 0.7 x the robot's speed there. On the
+# at 72 km/h, scaled by 72 / speed), and the pedals for 0.6 x the robot's speed there. On the
 # robot's own later laps against its first ones the matched place's speed correlates 0.98 with
 # the car's, the offsets stay within 0.015 of the width and the labels' steer correlates 0.85
 # with the robot's (0.91 without the corrections, which react to the laps' own small offsets).
@@ -174,7 +174,7 @@ line_teacher:
   steer_per_yaw: 3.8
   steer_per_offset: 1.2
   offset_speed_kmh: 72
-  speed_scale: 0.7
+  speed_scale: 0.6
 
 start_hint: start TORCS on this display (`torcs &`) and begin a race (Race > Quick Race > New
   Race), or run with --headless to have it started; see docs/screen.md

@@ -39,6 +39,17 @@ def shift_stacks(frames: np.ndarray, pad: int, rng: np.random.Generator) -> np.n
     return np.ascontiguousarray(out).reshape(b, s2, h, w)
 
 
+def flat_road_shifts(horizon_row: float, offset: np.ndarray, yaw: np.ndarray,
+                     height: int) -> np.ndarray:
+    """(B, H) rightward shift in pixels of each image row when a camera over a flat road
+    moves sideways by `offset` (the bottom row's shift, pixels) and turns by `yaw` (every
+    row's shift, pixels): rows below the horizon move in proportion to their distance below
+    it, the rows above by the yaw alone."""
+    horizon = horizon_row * height
+    below = np.clip(np.arange(height) - horizon, 0.0, None) / (height - horizon)
+    return yaw[:, None] + offset[:, None] * below[None, :]
+
+
 class ViewShift:
     """Recovery demonstrations synthesized from a driver that never left its line: each
     sampled stack is re-drawn as if the car stood off that line, and its steer is corrected
@@ -87,9 +98,7 @@ class ViewShift:
 
     def row_shifts(self, offset: np.ndarray, yaw: np.ndarray, height: int) -> np.ndarray:
         """(B, H) rightward shift in pixels of each row, for offsets and yaws in pixels."""
-        horizon = self.horizon_row * height
-        below = np.clip(np.arange(height) - horizon, 0.0, None) / (height - horizon)
-        return yaw[:, None] + offset[:, None] * below[None, :]
+        return flat_road_shifts(self.horizon_row, offset, yaw, height)
 
     def __call__(self, frames: np.ndarray, actions: np.ndarray,
                  rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
