@@ -183,3 +183,26 @@ def test_relabel_refuses_what_it_cannot_register(tmp_path) -> None:
                         LineTeacherConfig())
     assert not (tmp_path / "out" / "episodes").exists() or \
         not list((tmp_path / "out" / "episodes").iterdir())
+
+
+def test_relabel_command_uses_the_profile_and_names_a_missing_section(tmp_path, capsys) -> None:
+    from pixeldrive.cli import main
+
+    scenes = _scenes(12)
+    acts = np.tile(np.array([0.3, 0.9, 0.0], np.float32), (11, 1))
+    _write(tmp_path / "ref", scenes, acts, [100.0] * 12, "g-track-1")
+    _write(tmp_path / "student", scenes, np.zeros((11, 3), np.float32), [0.0] * 12,
+           "g-track-1")
+    assert main(["dataset", "relabel", str(tmp_path / "student"), "--reference",
+                 str(tmp_path / "ref"), "--out", str(tmp_path / "out")]) == 0
+    ep = Dataset(tmp_path / "out")[0]
+    # the torcs profile's teacher: the robot's steer (on its own frames, no correction) and,
+    # standing still against a target of 0.6 * 100 km/h, full throttle
+    assert np.allclose(ep.actions, [0.3, 1.0, 0.0], atol=1e-3)
+    capsys.readouterr()
+    assert main(["dataset", "relabel", str(tmp_path / "student"), "--reference",
+                 str(tmp_path / "ref"), "--out", str(tmp_path / "out2"), "--game",
+                 "pixeldrive"]) == 2
+    printed = capsys.readouterr()
+    out = " ".join((printed.out + printed.err).split())
+    assert "no line_teacher section" in out and "pixeldrive" in out
