@@ -46,10 +46,10 @@ class LineTeacherConfig(BaseModel):
     # the flat-road warp: the horizon as a fraction of the height; the grid of offsets (the
     # bottom row's shift) and yaws (every row's shift) tried, as fractions of the width
     horizon_row: float = Field(0.5, ge=0.0, lt=1.0)
-    max_offset: float = Field(0.3, ge=0.0, le=0.5)
-    offsets: int = Field(13, ge=1, le=101)
-    max_yaw: float = Field(0.15, ge=0.0, le=0.5)
-    yaws: int = Field(25, ge=1, le=201)
+    max_offset: float = Field(0.6, ge=0.0, le=1.0)
+    offsets: int = Field(25, ge=1, le=101)
+    max_yaw: float = Field(0.16, ge=0.0, le=0.5)
+    yaws: int = Field(17, ge=1, le=201)
     # rows above this fraction of the height are left out of the comparison (sky)
     top_row: float = Field(0.3, ge=0.0, lt=1.0)
     match_width: int = Field(64, ge=16, le=256)  # frames are compared at this width
@@ -62,11 +62,11 @@ class LineTeacherConfig(BaseModel):
     jump_margin: float = Field(0.2, ge=0.0, lt=1.0)
     # the steer: the reference's, plus the Stanley-like corrections back to its line
     steer_per_yaw: float = Field(3.8, ge=0.0)
-    steer_per_offset: float = Field(1.2, ge=0.0)
+    steer_per_offset: float = Field(0.6, ge=0.0)
     offset_speed_kmh: float = Field(72.0, gt=0.0)  # the offset gain holds at this speed
     max_offset_boost: float = Field(3.0, ge=1.0)  # the slower car's offset gain, at most ×
     # the pedals: towards speed_scale × the reference's speed at the matched place
-    speed_scale: float = Field(0.7, gt=0.0, le=2.0)
+    speed_scale: float = Field(0.6, gt=0.0, le=2.0)
     max_speed_kmh: float | None = Field(None, gt=0.0)
     min_speed_kmh: float = Field(30.0, ge=0.0)  # the target never drops below this
     cruise_accel: float = Field(0.5, ge=0.0, le=1.0)  # throttle at the target speed

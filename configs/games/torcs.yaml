@@ -164,15 +164,20 @@ road_follower:
 # The DAgger teacher built from the robot's drives (pixeldrive.line_teacher, `pixeldrive dataset
 # relabel`): a frame is registered against the robot's frames of the same track by the
 # flat-road warp (the bumper view's horizon at half the height), then labelled with the robot's
-# steer there plus 3.8 x the yaw and 1.2 x the offset (fractions of the width; the offset's gain
-# at 72 km/h, scaled by 72 / speed), and the pedals for 0.6 x the robot's speed there. On the
-# robot's own later laps against its first ones the matched place's speed correlates 0.98 with
-# the car's, the offsets stay within 0.015 of the width and the labels' steer correlates 0.85
-# with the robot's (0.91 without the corrections, which react to the laps' own small offsets).
+# steer there plus 3.8 x the yaw and 0.6 x the offset (fractions of the width), and the pedals
+# for 0.6 x the robot's speed there. The gains follow the Stanley controller for this camera
+# (about 82 degrees across, 21 degrees of lock): a yaw of 0.01 of the width is 0.8 degrees of
+# heading, 0.04 of lock; an offset of 0.1 at the bottom row is about 0.16 m (the camera ~0.6 m
+# up), which at 72 km/h and a gain of 2.5/s wants 1.1 degrees of wheel. On the robot's later
+# laps against its first ones the matched place's speed correlates 0.98 with the car's.
 line_teacher:
   horizon_row: 0.5
+  max_offset: 0.6
+  offsets: 25
+  max_yaw: 0.16
+  yaws: 17
   steer_per_yaw: 3.8
-  steer_per_offset: 1.2
+  steer_per_offset: 0.6
   offset_speed_kmh: 72
   speed_scale: 0.6
 

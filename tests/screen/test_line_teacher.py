@@ -98,24 +98,25 @@ def test_label_is_the_reference_steer_plus_the_corrections_and_speed_pedals() ->
     ref = ReferenceDrive(_scenes(3), np.array([[0.1, 1, 0]] * 3, np.float32),
                          np.array([100.0, 100.0, np.nan]))
     t = LineTeacher(ref, static=np.zeros((H, W), bool))
-    # steer 0.1 + 3.8 * 0.05 + 1.2 * (72 / 36) * 0.1 = 0.1 + 0.19 + 0.24 = 0.53;
-    # target 0.7 * 100 = 70 km/h, at 60: 10 below, throttle 0.5 + 10 / 20 = 1, no brake
+    # steer 0.1 + 3.8 * 0.05 + 0.6 * (72 / 36) * 0.1 = 0.1 + 0.19 + 0.12 = 0.41;
+    # target 0.6 * 100 = 60 km/h: at 60 the pedals cruise (throttle 0.5), at 50 (10 below)
+    # full throttle 0.5 + 10 / 20, no brake
     a = t.label(Match(0, 0.1, 0.05, 0.0), 36.0)
-    assert a[0] == pytest.approx(0.53, abs=1e-5)
-    a = t.label(Match(0, 0.0, 0.0, 0.0), 60.0)
-    assert a.tolist() == pytest.approx([0.1, 1.0, 0.0])
-    # at 90 km/h: 20 above the target, 10 past the dead band: brake 10 / 30, no throttle
+    assert a[0] == pytest.approx(0.41, abs=1e-5)
+    assert t.label(Match(0, 0.0, 0.0, 0.0), 60.0).tolist() == pytest.approx([0.1, 0.5, 0.0])
+    assert t.label(Match(0, 0.0, 0.0, 0.0), 50.0).tolist() == pytest.approx([0.1, 1.0, 0.0])
+    # at 90 km/h: 30 above the target, 20 past the dead band: brake 20 / 30, no throttle
     a = t.label(Match(1, 0.0, 0.0, 0.0), 90.0)
-    assert a.tolist() == pytest.approx([0.1, 0.0, 1 / 3], abs=1e-6)
-    # at 75: above the target but inside the dead band: throttle 0.5 - 5/20, no brake
-    a = t.label(Match(1, 0.0, 0.0, 0.0), 75.0)
+    assert a.tolist() == pytest.approx([0.1, 0.0, 2 / 3], abs=1e-6)
+    # at 65: above the target but inside the dead band: throttle 0.5 - 5/20, no brake
+    a = t.label(Match(1, 0.0, 0.0, 0.0), 65.0)
     assert a.tolist() == pytest.approx([0.1, 0.25, 0.0])
-    # at 216 km/h the offset's gain is a third: 0.1 + 1.2 * (72 / 216) * -0.3 = -0.02
-    assert t.label(Match(0, -0.3, 0.0, 0.0), 216.0)[0] == pytest.approx(-0.02, abs=1e-5)
-    # a slow car's offset gain is capped at 3x: 0.1 + 1.2 * 3 * 0.2 = 0.82
-    assert t.label(Match(0, 0.2, 0.0, 0.0), 5.0)[0] == pytest.approx(0.82, abs=1e-5)
-    # the steer is clipped; an unread reference speed targets min_speed_kmh (30): at 30
-    # km/h the pedals cruise
+    # at 216 km/h the offset's gain is a third: 0.1 + 0.6 * (72 / 216) * -0.3 = 0.04
+    assert t.label(Match(0, -0.3, 0.0, 0.0), 216.0)[0] == pytest.approx(0.04, abs=1e-5)
+    # a slow car's offset gain is capped at 3x: 0.1 + 0.6 * 3 * 0.2 = 0.46
+    assert t.label(Match(0, 0.2, 0.0, 0.0), 5.0)[0] == pytest.approx(0.46, abs=1e-5)
+    # the steer is clipped (0.1 + 0.57 + 0.43 > 1); an unread reference speed targets
+    # min_speed_kmh (30): at 30 km/h the pedals cruise
     assert t.label(Match(2, 0.3, 0.15, 0.0), 30.0).tolist() == pytest.approx([1.0, 0.5, 0.0])
     # a moved-right view steers right of the reference (the line lies to the right)
     assert t.label(Match(0, 0.0, 0.02, 0.0), 72.0)[0] > 0.1 > \
@@ -143,19 +144,19 @@ def test_relabel_dataset_writes_the_teachers_labels(tmp_path) -> None:
     steer = np.linspace(-0.2, 0.2, 30, dtype=np.float32)
     ref_actions = np.stack([steer, np.full(30, 0.9), np.zeros(30)], axis=1).astype(np.float32)
     _write(tmp_path / "ref", scenes, ref_actions[:-1], [120.0] * 30, "g-track-1")
-    # the student drove places 5..15 moved 0.1 to the right of the line, at 84 km/h (the
-    # target: 0.7 * 120), commanding nothing useful
+    # the student drove places 5..15 moved 0.1 to the right of the line, at 72 km/h (the
+    # target: 0.6 * 120), commanding nothing useful
     student = np.stack([_moved(scenes[k], 0.1, 0.0) for k in range(5, 16)])
-    _write(tmp_path / "student", student, np.zeros((10, 3), np.float32), [84.0] * 11,
+    _write(tmp_path / "student", student, np.zeros((10, 3), np.float32), [72.0] * 11,
            "g-track-1")
     s = relabel_dataset(tmp_path / "student", tmp_path / "ref", tmp_path / "out",
                         LineTeacherConfig())
     assert (s.episodes, s.steps, s.tracks) == (1, 10, {"g-track-1": 10})
     ep = Dataset(tmp_path / "out")[0]
     assert np.array_equal(ep.frames, student)
-    # step t acts on frame t, the view of place 5 + t: its steer plus 1.2 * (72/84) * 0.1
-    expect = steer[5:15] + 1.2 * (72 / 84) * 0.1
-    assert ep.actions[:, 0] == pytest.approx(expect, abs=0.03)
+    # step t acts on frame t, the view of place 5 + t: its steer plus 0.6 * (72/72) * 0.1
+    expect = steer[5:15] + 0.6 * 0.1
+    assert ep.actions[:, 0] == pytest.approx(expect, abs=0.02)
     assert np.allclose(ep.actions[:, 1:], [0.5, 0.0])
     assert [ep.info(t + 1)["line_index"] for t in range(10)] == list(range(5, 15))
     assert ep.meta["label"] == "line" and ep.meta["track"] == "g-track-1"
