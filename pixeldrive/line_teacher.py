@@ -174,8 +174,8 @@ class LineTeacher:
         m = self._mask
         mw = m * warps
         own = (mw * warps).sum(axis=1, keepdims=True)
-        return (own - 2.0 * mw @ self._ref[candidates].T
-                + m @ self._ref_sq[candidates].T) / self._count[:, None]
+        sq = own - 2.0 * mw @ self._ref[candidates].T + m @ self._ref_sq[candidates].T
+        return np.maximum(sq, 0.0) / self._count[:, None]  # ≥ 0: the expansion rounds below
 
     def _best(self, warps: np.ndarray, candidates: np.ndarray) -> Match:
         costs = self._costs(warps, candidates)
