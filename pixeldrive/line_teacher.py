@@ -53,13 +53,14 @@ class LineTeacherConfig(BaseModel):
     # rows above this fraction of the height are left out of the comparison (sky)
     top_row: float = Field(0.3, ge=0.0, lt=1.0)
     match_width: int = Field(64, ge=16, le=256)  # frames are compared at this width
-    # tracking: the frames from `window_back` before to `window_ahead` after the last match
-    # are searched every step; the whole track every `relocate_every` steps, where a match
-    # `jump_margin` (a fraction of the cost) better than the window's moves the tracker
+    # tracking: the frames from `window_back` before to `window_ahead` after where the car
+    # should be (the last match moved on by the car's speed over the reference's) are searched
+    # every step; the whole track every `relocate_every` steps, where a match `jump_margin` (a
+    # fraction of the cost) better than the window's moves the tracker
     window_back: int = Field(3, ge=0)
-    window_ahead: int = Field(8, ge=1)
+    window_ahead: int = Field(4, ge=1)
     relocate_every: int = Field(10, ge=1)
-    jump_margin: float = Field(0.2, ge=0.0, lt=1.0)
+    jump_margin: float = Field(0.4, ge=0.0, lt=1.0)
     # the steer: the reference's, plus the Stanley-like corrections back to its line
     steer_per_yaw: float = Field(3.8, ge=0.0)
     steer_per_offset: float = Field(0.6, ge=0.0)
@@ -196,27 +197,39 @@ class LineTeacher:
         hi = min(int(self._episode_end[near]), near + self.cfg.window_ahead + 1)
         return self._best(warps, np.arange(lo, hi))
 
-    def track(self, frames: Sequence[np.ndarray] | np.ndarray) -> list[Match]:
-        """Registers an episode's frames in order: the window around the last match every step,
-        the whole track at the start and every `relocate_every` steps."""
+    def track(self, frames: Sequence[np.ndarray] | np.ndarray,
+              speeds: Sequence[float | None] | None = None) -> list[Match]:
+        """Registers an episode's frames in order: the whole track at the start and every
+        `relocate_every` steps, otherwise the window around where the car should be now,
+        the last match moved on by the car's speed over the reference's there (`speeds`, km/h
+        per frame; without them, one reference frame a step)."""
+        cfg = self.cfg
         out: list[Match] = []
         last: Match | None = None
         for t, frame in enumerate(frames):
             warps = self._warps(frame)
             if last is None:
-                m = self._best(warps, np.arange(len(self._ref)))
-            else:
-                k = last.index
-                lo = max(int(self._episode_start[k]), k - self.cfg.window_back)
-                hi = min(int(self._episode_end[k]), k + self.cfg.window_ahead + 1)
-                m = self._best(warps, np.arange(lo, hi))
-                if t % self.cfg.relocate_every == 0 or hi - k <= 1:
-                    g = self._best(warps, np.arange(len(self._ref)))
-                    if g.cost < (1.0 - self.cfg.jump_margin) * m.cost or hi - k <= 1:
-                        m = g
-            out.append(m)
-            last = m
+                out.append(last := self._best(warps, np.arange(len(self._ref))))
+                continue
+            k = last.index
+            ahead = k + self._advance(k, None if speeds is None else speeds[t - 1])
+            lo = max(int(self._episode_start[k]), ahead - cfg.window_back)
+            hi = min(int(self._episode_end[k]), ahead + cfg.window_ahead + 1)
+            at_end = hi - lo < 2
+            m = self._best(warps, np.arange(lo, hi)) if not at_end else None
+            if m is None or t % cfg.relocate_every == 0:
+                g = self._best(warps, np.arange(len(self._ref)))
+                if m is None or g.cost < (1.0 - cfg.jump_margin) * m.cost:
+                    m = g
+            out.append(last := m)
         return out
+
+    def _advance(self, k: int, speed_kmh: float | None) -> int:
+        """Reference frames the car moves on in one step at `speed_kmh` from place k."""
+        ref_speed = float(self.reference.speeds[k])
+        if speed_kmh is None or not np.isfinite(speed_kmh) or not ref_speed > 1.0:
+            return 1
+        return int(round(min(3.0, max(0.0, float(speed_kmh) / ref_speed))))
 
     def label(self, m: Match, speed_kmh: float | None) -> np.ndarray:
         """(steer, accel, brake) for a frame registered as `m`, the car at `speed_kmh` (None:
@@ -243,7 +256,7 @@ class LineTeacher:
         """(N, 3) labels for an episode's frames, in order, and their matches."""
         if len(speeds) != len(frames):
             raise ValueError(f"one speed per frame: {len(frames)} frames, {len(speeds)} speeds")
-        matches = self.track(frames)
+        matches = self.track(frames, speeds)
         return np.stack([self.label(m, s) for m, s in zip(matches, speeds, strict=True)]), matches
 
 

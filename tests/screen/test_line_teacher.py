@@ -207,3 +207,16 @@ def test_relabel_command_uses_the_profile_and_names_a_missing_section(tmp_path, 
     printed = capsys.readouterr()
     out = " ".join((printed.out + printed.err).split())
     assert "no line_teacher section" in out and "pixeldrive" in out
+
+
+def test_tracking_moves_the_window_on_by_the_cars_speed() -> None:
+    """A car three times as fast as the reference passes three reference frames a step: the
+    window, one frame wide past the prediction, finds each only if moved on by the speeds."""
+    ref = _reference(40, speed=50.0)
+    cfg = LineTeacherConfig(window_back=0, window_ahead=1, relocate_every=1000)
+    teacher = LineTeacher(ref, cfg, static=np.zeros((H, W), bool))
+    order = list(range(2, 38, 3))
+    frames = [ref.frames[k] for k in order]
+    assert [m.index for m in teacher.track(frames, [150.0] * len(order))] == order
+    # at the reference's own speed, one frame a step: the window falls behind
+    assert [m.index for m in teacher.track(frames, [50.0] * len(order))] != order
