@@ -155,15 +155,18 @@ class LineTeacher:
         self._episode_start = np.repeat(np.asarray(reference.starts),
                                         np.diff([*reference.starts, len(ref)]))
 
-    def _prepare(self, frame: np.ndarray) -> np.ndarray:
-        """The frame shrunk to the matching size, below `top_row`, flattened, in [0, 1]."""
+    def _small(self, frame: np.ndarray) -> np.ndarray:
+        """The frame shrunk to the matching size, in [0, 1]."""
         small = cv2.resize(frame, (self.width, self.height), interpolation=cv2.INTER_AREA)
-        return small[self._top:].astype(np.float32).ravel() / 255.0
+        return small.astype(np.float32) / 255.0
+
+    def _prepare(self, frame: np.ndarray) -> np.ndarray:
+        """The frame shrunk, below `top_row`, flattened: a reference row of the comparison."""
+        return self._small(frame)[self._top:].ravel()
 
     def _warps(self, frame: np.ndarray) -> np.ndarray:
         """(G, P): the frame warped back by every grid (offset, yaw)."""
-        small = cv2.resize(frame, (self.width, self.height), interpolation=cv2.INTER_AREA)
-        small = small.astype(np.float32) / 255.0
+        small = self._small(frame)
         out = np.empty((len(self._map_x), self._map_y.size), np.float32)
         for g in range(len(self._map_x)):
             out[g] = cv2.remap(small, self._map_x[g], self._map_y, cv2.INTER_LINEAR,
@@ -193,9 +196,14 @@ class LineTeacher:
         warps = self._warps(frame)
         if near is None:
             return self._best(warps, np.arange(len(self._ref)))
-        lo = max(int(self._episode_start[near]), near - self.cfg.window_back)
-        hi = min(int(self._episode_end[near]), near + self.cfg.window_ahead + 1)
-        return self._best(warps, np.arange(lo, hi))
+        return self._best(warps, self._window(near, near))
+
+    def _window(self, k: int, centre: int) -> np.ndarray:
+        """The reference frames from `window_back` before to `window_ahead` after `centre`,
+        inside the recorded episode that holds frame k."""
+        lo = max(int(self._episode_start[k]), centre - self.cfg.window_back)
+        hi = min(int(self._episode_end[k]), centre + self.cfg.window_ahead + 1)
+        return np.arange(lo, hi)
 
     def track(self, frames: Sequence[np.ndarray] | np.ndarray,
               speeds: Sequence[float | None] | None = None) -> list[Match]:
@@ -212,11 +220,9 @@ class LineTeacher:
                 out.append(last := self._best(warps, np.arange(len(self._ref))))
                 continue
             k = last.index
-            ahead = k + self._advance(k, None if speeds is None else speeds[t - 1])
-            lo = max(int(self._episode_start[k]), ahead - cfg.window_back)
-            hi = min(int(self._episode_end[k]), ahead + cfg.window_ahead + 1)
-            at_end = hi - lo < 2
-            m = self._best(warps, np.arange(lo, hi)) if not at_end else None
+            expected = k + self._advance(k, None if speeds is None else speeds[t - 1])
+            window = self._window(k, expected)
+            m = self._best(warps, window) if len(window) >= 2 else None  # < 2: episode's end
             if m is None or t % cfg.relocate_every == 0:
                 g = self._best(warps, np.arange(len(self._ref)))
                 if m is None or g.cost < (1.0 - cfg.jump_margin) * m.cost:

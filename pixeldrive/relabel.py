@@ -39,24 +39,28 @@ def _speeds(ep: Episode, n: int) -> np.ndarray:
 
 
 def reference_drive(dataset: Dataset, track: str) -> ReferenceDrive:
-    """The episodes of `dataset` recorded on `track`, end to end, as one reference."""
+    """The episodes of `dataset` recorded on `track`, end to end, as one reference; only
+    those episodes' frames are read."""
+    on_track = []
+    seen: set[str] = set()
+    for i in range(len(dataset)):
+        meta = dataset.episode(i, frames=False).meta
+        seen.add(str(meta.get("track")))
+        if meta.get("track") == track and dataset.episode_info(i).steps > 0:
+            on_track.append(i)
+    if not on_track:
+        raise RelabelError(f"the reference {dataset.root} has no episode on track {track!r} "
+                           f"(it has: {', '.join(sorted(seen)) or 'none'}); record the game's driver "
+                           f"there first: pixeldrive record --source screen --controller game "
+                           f"--track {track} --out {dataset.root}")
     frames, actions, speeds, starts = [], [], [], []
     n = 0
-    seen: set[str] = set()
-    for ep in dataset.episodes():
-        seen.add(str(ep.meta.get("track")))
-        if ep.meta.get("track") != track or ep.steps == 0:
-            continue
+    for ep in dataset.episodes(which=on_track):
         starts.append(n)
         frames.append(ep.frames[:ep.steps])
         actions.append(ep.actions)
         speeds.append(_speeds(ep, ep.steps))
         n += ep.steps
-    if not frames:
-        raise RelabelError(f"the reference {dataset.root} has no episode on track {track!r} "
-                           f"(it has: {', '.join(sorted(seen)) or 'none'}); record the game's driver "
-                           f"there first: pixeldrive record --source screen --controller game "
-                           f"--track {track} --out {dataset.root}")
     return ReferenceDrive(np.concatenate(frames), np.concatenate(actions).astype(np.float32),
                           np.concatenate(speeds), tuple(starts))
 
@@ -87,9 +91,19 @@ def relabel_dataset(source: str | os.PathLike, reference: str | os.PathLike,
     if Path(out).resolve() == Path(source).resolve():
         raise RelabelError("--out must not be the dataset being relabelled (its controls are "
                            "read while the new ones are written); name another folder")
+    # every episode's track, and a teacher for each, before anything is written: a dataset
+    # that cannot be relabelled leaves `out` as it was
+    episode_tracks = []
+    for i in range(len(src)):
+        track = src.episode(i, frames=False).meta.get("track")
+        if track is None:
+            raise RelabelError(f"episode {src.indices[i]} of {src.root} names no track (its "
+                               f"meta has no 'track'); record with --track")
+        episode_tracks.append(track)
+    driven = [t for i, t in enumerate(episode_tracks) if src.episode_info(i).steps > 0]
+    teachers = {t: LineTeacher(reference_drive(ref, t), config) for t in dict.fromkeys(driven)}
     m = src.manifest
     frames = m["frames"]
-    teachers: dict[str, LineTeacher] = {}
     tracks: dict[str, int] = {}
     costs: list[float] = []
     steps = episodes = 0
@@ -98,15 +112,9 @@ def relabel_dataset(source: str | os.PathLike, reference: str | os.PathLike,
                        game_profile=m.get("game_profile"), env_spec=m.get("env_spec"),
                        discrete=(m.get("actions") or {}).get("discrete"),
                        rewards=m.get("rewards")) as writer:
-        for ep in src.episodes():
-            track = ep.meta.get("track")
-            if track is None:
-                raise RelabelError(f"episode {ep.index} of {src.root} names no track (its "
-                                   f"meta has no 'track'); record with --track")
+        for ep, track in zip(src.episodes(), episode_tracks, strict=True):
             if ep.steps == 0:
                 continue
-            if track not in teachers:
-                teachers[track] = LineTeacher(reference_drive(ref, track), config)
             labels, matches = teachers[track].label_episode(ep.frames[:ep.steps],
                                                             list(_speeds(ep, ep.steps)))
             _write(writer, ep, labels, matches, str(reference))

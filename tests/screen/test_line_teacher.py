@@ -168,22 +168,19 @@ def test_relabel_refuses_what_it_cannot_register(tmp_path) -> None:
     acts = np.zeros((5, 3), np.float32)
     _write(tmp_path / "ref", scenes, acts, [100.0] * 6, "g-track-2")
     _write(tmp_path / "student", scenes, acts, [50.0] * 6, "g-track-1")
-    with pytest.raises(RelabelError, match="no episode on track 'g-track-1'.*g-track-2"):
-        relabel_dataset(tmp_path / "student", tmp_path / "ref", tmp_path / "out",
-                        LineTeacherConfig())
+
+    def refuses(source: str, out: str, match: str) -> None:
+        with pytest.raises(RelabelError, match=match):
+            relabel_dataset(tmp_path / source, tmp_path / "ref", tmp_path / out,
+                            LineTeacherConfig())
+
+    refuses("student", "out", "no episode on track 'g-track-1'.*g-track-2")
     _write(tmp_path / "other", scenes, acts, [50.0] * 6, "g-track-2", game="other-game")
-    with pytest.raises(RelabelError, match="same game"):
-        relabel_dataset(tmp_path / "other", tmp_path / "ref", tmp_path / "out",
-                        LineTeacherConfig())
-    with pytest.raises(RelabelError, match="must not be the dataset"):
-        relabel_dataset(tmp_path / "student", tmp_path / "ref", tmp_path / "student",
-                        LineTeacherConfig())
+    refuses("other", "out", "same game")
+    refuses("student", "student", "must not be the dataset")
     _write(tmp_path / "sim", scenes, acts, [50.0] * 6, "g-track-2", source="sim")
-    with pytest.raises(RelabelError, match="screen recordings"):
-        relabel_dataset(tmp_path / "sim", tmp_path / "ref", tmp_path / "out",
-                        LineTeacherConfig())
-    assert not (tmp_path / "out" / "episodes").exists() or \
-        not list((tmp_path / "out" / "episodes").iterdir())
+    refuses("sim", "out", "screen recordings")
+    assert not (tmp_path / "out").exists()  # each refused before anything was written
 
 
 def test_relabel_command_uses_the_profile_and_names_a_missing_section(tmp_path, capsys) -> None:
