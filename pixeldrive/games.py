@@ -28,6 +28,7 @@ from pixeldrive.capture import MatchMode, Region, RegionError
 from .line_teacher import LineTeacherConfig
 from .reward.control_gauge import ControlGaugeConfig
 from .road_follower import RoadFollowerConfig
+from .speed_bar import SpeedBarConfig
 from .validation import ConfigError, read_yaml, validate_model
 
 GAMES_PACKAGE_DIR = "games"
@@ -267,6 +268,9 @@ class GameProfile(_Strict):
     focus: bool = True
     launch: LaunchConfig | None = None
     hud: dict[str, HudFieldConfig] = Field(default_factory=dict)  # e.g. speed, lap
+    # the HUD's speed drawn as a bar into a box of the agent's frames (pixeldrive.speed_bar);
+    # None: the agent sees the frames alone
+    speed_bar: SpeedBarConfig | None = None
     # a scripted driver that follows the road in the picture (pixeldrive.road_follower), the
     # teacher for imitation on this game; None: the game has none
     road_follower: RoadFollowerConfig | None = None
@@ -295,6 +299,9 @@ class GameProfile(_Strict):
             raise ValueError("crop: must be 'x,y,w,h' inside the window's client area")
         if self.launch is not None and self.window is None:
             raise ValueError("launch: a launched game is found by its window title; set window")
+        if self.speed_bar is not None and "speed" not in self.hud:
+            raise ValueError("speed_bar: draws the HUD's speed, but hud has no speed field; "
+                             "add hud.speed (docs/reward.md) or leave speed_bar out")
         pad = self.gamepad
         remapped = (pad.steer_axis, pad.accel_axis, pad.brake_axis) != ("X", "RZ", "Z")
         if remapped and self.actuator != "vjoy":

@@ -149,7 +149,10 @@ def screen_recording(options: ScreenRecordOptions, *, source: Any = None,
                                "raw": "the captured RGB picture" if o.raw else None})
             meta = {"controller": o.controller, "checkpoint": s.checkpoint, "label": o.label,
                     "disturbance": None if o.disturb is None else list(o.disturb),
-                    "game": profile.name, "track": s.track, "control_hz": 1 / screen.period}
+                    "game": profile.name, "track": s.track, "control_hz": 1 / screen.period,
+                    # frames drawn with the HUD's speed bar: `dataset relabel` leaves them be
+                    "speed_bar": (None if profile.speed_bar is None
+                                  else profile.speed_bar.model_dump(mode="json"))}
             with writer:
                 log(f"recording {profile.name} ({screen.capture!r}) driven by {o.controller}"
                     + (f", labelled by {o.label}" if o.label else "")

@@ -22,6 +22,7 @@ import numpy as np
 from .data import Dataset, DatasetWriter
 from .data.reader import Episode
 from .line_teacher import LineTeacher, LineTeacherConfig, ReferenceDrive
+from .speed_bar import SpeedBarConfig, SpeedHold, paint_speed_bar
 
 
 class RelabelError(ValueError):
@@ -75,10 +76,12 @@ class RelabelSummary:
 
 def relabel_dataset(source: str | os.PathLike, reference: str | os.PathLike,
                     out: str | os.PathLike, config: LineTeacherConfig, *,
-                    force: bool = False,
+                    force: bool = False, speed_bar: SpeedBarConfig | None = None,
                     progress: Callable[[str], None] | None = None) -> RelabelSummary:
     """Writes every episode of `source`, its controls replaced by the line teacher's labels
-    against `reference` on the episode's track, into `out` (created or appended to)."""
+    against `reference` on the episode's track, into `out` (created or appended to). With
+    `speed_bar` (the game profile's), frames recorded without the bar get it drawn from the
+    HUD speed each step recorded, as the env draws it live."""
     src, ref = Dataset(source), Dataset(reference)
     for name, d in (("the dataset", src), ("the reference", ref)):
         if d.manifest.get("source") != "screen":
@@ -117,7 +120,7 @@ def relabel_dataset(source: str | os.PathLike, reference: str | os.PathLike,
                 continue
             labels, matches = teachers[track].label_episode(ep.frames[:ep.steps],
                                                             list(_speeds(ep, ep.steps)))
-            _write(writer, ep, labels, matches, str(reference))
+            _write(writer, ep, labels, matches, str(reference), speed_bar)
             costs.extend(mt.cost for mt in matches)
             tracks[track] = tracks.get(track, 0) + ep.steps
             steps += ep.steps
@@ -129,9 +132,12 @@ def relabel_dataset(source: str | os.PathLike, reference: str | os.PathLike,
 
 
 def _write(writer: DatasetWriter, ep: Episode, labels: np.ndarray, matches: list,
-           reference: str) -> None:
+           reference: str, speed_bar: SpeedBarConfig | None) -> None:
     meta: dict[str, Any] = {**ep.meta, "label": "line", "line_reference": reference}
-    writer.begin_episode(ep.frames[0], ep.info(0), timestamp=float(ep.timestamps[0]),
+    frame = _frames_as_written(ep, speed_bar)
+    if speed_bar is not None and not ep.meta.get("speed_bar"):
+        meta["speed_bar"] = speed_bar.model_dump(mode="json")
+    writer.begin_episode(frame(0), ep.info(0), timestamp=float(ep.timestamps[0]),
                          seed=ep.seed, meta=meta)
     try:
         for t in range(ep.steps):
@@ -139,9 +145,19 @@ def _write(writer: DatasetWriter, ep: Episode, labels: np.ndarray, matches: list
             info = {**ep.info(t + 1), "line_index": mt.index, "line_offset": mt.offset,
                     "line_yaw": mt.yaw, "line_cost": mt.cost}
             writer.add_step(labels[t], float(ep.rewards[t]), bool(ep.terminations[t]),
-                            bool(ep.truncations[t]), ep.frames[t + 1], info,
+                            bool(ep.truncations[t]), frame(t + 1), info,
                             timestamp=float(ep.timestamps[t + 1]))
         writer.end_episode()
     except BaseException:
         writer.abort_episode()
         raise
+
+
+def _frames_as_written(ep: Episode, speed_bar: SpeedBarConfig | None
+                       ) -> Callable[[int], np.ndarray]:
+    """Frame k of `ep` as it is written, in order: with the speed bar drawn where the episode
+    was recorded without one."""
+    if speed_bar is None or ep.meta.get("speed_bar"):
+        return lambda k: ep.frames[k]
+    hold, speeds = SpeedHold(), _speeds(ep, ep.steps + 1)
+    return lambda k: paint_speed_bar(np.array(ep.frames[k]), hold(speeds[k]), speed_bar)

@@ -137,6 +137,11 @@ hud:
   speed: {region: [350, 452, 50, 24], ink: [0, 0, 255], tolerance: 80, glyphs: torcs/glyphs/speed.npz}
   lap: {region: [58, 22, 38, 10], ink: [255, 255, 255], tolerance: 90, pattern: '(\d+)/\d+', glyphs: torcs/glyphs/lap.npz}
 
+# The HUD's speed redrawn as a bar inside the blanked G graph (pixels 96-124 x 100-109 of the
+# 128x128 frame): the dials' needles are a few pixels at that size, and a clone that cannot
+# tell its speed cannot learn when to brake (docs/torcs.md).
+speed_bar: {box: [0.75, 0.78, 0.23, 0.08], full_scale_kmh: 300}
+
 # The scripted teacher (pixeldrive.road_follower) for this view: asphalt is gray (saturation
 # under 40, V 55-160) and smooth; walls are textured, edge lines and grass saturated. Rows are
 # fractions of the 480-pixel height: the horizon of the bumper view is at ~0.5. The yellow and

@@ -71,7 +71,8 @@ def run_relabel(args: argparse.Namespace) -> int:
         raise RelabelError(f"game profile {profile.name!r} has no line_teacher section; add "
                            f"one (its fields are in docs/torcs.md), even empty: line_teacher: {{}}")
     s = relabel_dataset(args.dataset, args.reference, args.out, profile.line_teacher,
-                        force=args.force, progress=console.print)
+                        force=args.force, speed_bar=profile.speed_bar,
+                        progress=console.print)
     tracks = ", ".join(f"{t} {n}" for t, n in s.tracks.items())
     console.print(f"relabelled {s.episodes} episodes ({s.steps} steps: {tracks}) into "
                   f"{args.out}; median match cost {s.median_cost:.4f}")

@@ -28,6 +28,7 @@ from gymnasium import spaces
 
 from ..games import GameProfile, load_profile
 from ..reward.sources import RewardLike, RewardSignal, make_reward_source
+from ..speed_bar import SpeedHold, paint_speed_bar
 from .preprocess import preprocess_frame
 from .race import ACTION_HIGH, ACTION_LOW, validate_action
 from .stack import FrameStacker
@@ -103,6 +104,7 @@ class ScreenEnv(gym.Env):
         self._hud_frame: Any = None
         self.last_hud: dict[str, int | None] = {}  # the HUD readings of the last frame
         self._mask = p.mask_rects
+        self._bar_speed = SpeedHold()  # the speed the profile's speed_bar draws
         if p.hud:
             from pixeldrive.reward.hud import HudReader
 
@@ -181,7 +183,8 @@ class ScreenEnv(gym.Env):
         self._return = 0.0
         frame = self._grab()
         self._reward(frame.image)  # a first frame for sources that compare frames
-        obs = self._stacker.reset(self._observe(frame.image))
+        self._bar_speed.reset()
+        obs = self._stacker.reset(self._observe(frame))
         self._t_end = frame.timestamp
         self._stamps.append(frame.timestamp)
         return obs, self._info(frame, termination=None)
@@ -218,7 +221,7 @@ class ScreenEnv(gym.Env):
             return self._stacker.observation(), 0.0, False, True, info
         self._t_end = start + self.period
         self._stamps.append(frame.timestamp)
-        obs = self._stacker.push(self._observe(frame.image))
+        obs = self._stacker.push(self._observe(frame))
         signal = self._reward(frame.image)
         if not isinstance(signal, RewardSignal):
             signal = RewardSignal(float(signal))
@@ -283,14 +286,21 @@ class ScreenEnv(gym.Env):
             self._keys = XTestKeys(self.display, backend="the reset key sequence")
         return self._keys
 
-    def _observe(self, image: np.ndarray) -> np.ndarray:
+    def _observe(self, frame: Any) -> np.ndarray:
         """The agent's gray frame of a captured picture, the profile's `mask` blanked (on a
-        copy: the HUD reader and the reward read the picture as the game shows it)."""
+        copy: the HUD reader and the reward read the picture as the game shows it) and its
+        `speed_bar` drawn."""
+        image = frame.image
         if self._mask:
             image = image.copy()
             for x, y, w, h in self._mask:
                 image[y:y + h, x:x + w] = 0
-        return preprocess_frame(image, self.size)
+        gray = preprocess_frame(image, self.size)
+        bar = self.profile.speed_bar
+        if bar is not None:
+            speed = self._bar_speed(self._read_hud(frame).get("speed"))
+            gray = paint_speed_bar(gray.copy() if gray is image else gray, speed, bar)
+        return gray
 
     def _check_open(self) -> None:
         if self._closed:
