@@ -30,7 +30,7 @@ from host import host
 from pixeldrive.models import build_q_network
 
 from pixeldrive.agents.base import make_optimizer, resolve_precision
-from pixeldrive.config import OptimizerConfig
+from pixeldrive.config_sections import OptimizerConfig
 from pixeldrive.fileio import atomic_write_text
 
 ROOT = Path(__file__).resolve().parents[1]

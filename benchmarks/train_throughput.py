@@ -67,7 +67,7 @@ from train_throughput_common import BATCH, TRAIN_EVERY, Timed, config, load, ms,
 from train_throughput_sb3 import run_sb3
 
 from pixeldrive.agents.base import make_optimizer, resolve_precision
-from pixeldrive.config import OptimizerConfig
+from pixeldrive.config_sections import OptimizerConfig
 from pixeldrive.train import Trainer
 
 TARGET_UPDATE_VS_FLOOR = 1.2

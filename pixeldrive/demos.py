@@ -31,7 +31,8 @@ from .data import Dataset
 from .fileio import atomic_write_text
 
 if TYPE_CHECKING:
-    from .config import TrainConfig, ViewShiftConfig
+    from .config import TrainConfig
+    from .config_sections import ViewShiftConfig
     from .train import Trainer
 
 

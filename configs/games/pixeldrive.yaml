@@ -47,6 +47,11 @@ reward:
 # XTest keys go to the window with the keyboard focus; give it to the game at every reset.
 focus: true
 
+# The HUD's speed (needs a `hud.speed` field) drawn as a white bar into a box of the agent's
+# frames, x, y, width, height as fractions of the frame, `full_scale_kmh` filling it: for a
+# game whose speedometer is too small for the CNN at 128x128 (configs/games/torcs.yaml).
+speed_bar: null
+
 # --headless starts a virtual display and runs this on it.
 launch:
   builtin: true

@@ -15,7 +15,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..config import OptimizerConfig, TrainConfig
+from ..config import TrainConfig
+from ..config_sections import OptimizerConfig
 from .batch import Batch
 
 

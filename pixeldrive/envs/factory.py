@@ -7,7 +7,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..config import EnvConfig
+from ..config_sections import EnvConfig
 from ..sim.seeds import parse_seed_list
 from .preprocess import PixelPreprocess
 from .race import RaceEnv
