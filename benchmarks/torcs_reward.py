@@ -50,9 +50,10 @@ HUD_TRAIN_TRACKS = ("a-speedway", "g-track-1/bumper-a")
 TARGETS = {"offroad_f1": 0.9, "speed_spearman": 0.95}
 
 
-def offroad(held_out: list[str], data: Path) -> dict:
-    surface = load_profile("torcs-chase").reward.surface
-    assert surface is not None
+def offroad(held_out: list[str], data: Path, game: str = "torcs-chase") -> dict:
+    surface = load_profile(game).reward.surface
+    if surface is None:
+        raise SystemExit(f"profile {game} has no reward.surface to score")
     detector = SurfaceDetector(**surface)
     frames, rows = load_labelled(data)
     tracks = np.array([r["track"] for r in rows])
@@ -61,7 +62,7 @@ def offroad(held_out: list[str], data: Path) -> dict:
     prob = detector.model.probability(feats)  # type: ignore[union-attr]
     pred = prob > detector.threshold
     held = np.isin(tracks, held_out)
-    out = {"frames": len(rows), "off_frames": int(truth.sum()),
+    out = {"game": game, "frames": len(rows), "off_frames": int(truth.sum()),
            "tracks": {t: int((tracks == t).sum()) for t in sorted(set(tracks))},
            "held_out_tracks": held_out, "held_out": prf(pred[held], truth[held]),
            "tune": prf(pred[~held], truth[~held]), "leave_one_track_out": {}}
@@ -141,6 +142,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--held-out", default="g-track-3",
                     help="comma-separated tracks the surface model was not fitted on")
+    ap.add_argument("--game", default="torcs-chase",
+                    help="the profile whose reward.surface is scored (torcs: the bumper view, "
+                         "with --data tests/data/torcs_offroad_bumper)")
     ap.add_argument("--data", default=str(DATA_DIR))
     ap.add_argument("--hud-data", default=str(HUD_DIR),
                     help="labelled HUD crops (crops.npz, labels.json) for the read-out speed")
@@ -150,11 +154,11 @@ def main() -> None:
                                          "torcs_reward.json"))
     args = ap.parse_args()
     results: dict = {"benchmark": "torcs_reward", "machine": host(), "targets": TARGETS}
-    r = offroad(args.held_out.split(","), Path(args.data))
+    r = offroad(args.held_out.split(","), Path(args.data), args.game)
     results["offroad"] = r
     h = r["held_out"]
-    print(f"off-road, held out ({', '.join(r['held_out_tracks'])}, {h['positives']} of "
-          f"{sum(r['tracks'][t] for t in r['held_out_tracks'])} frames off): precision "
+    print(f"off-road in {args.game}, held out ({', '.join(r['held_out_tracks'])}, "
+          f"{h['positives']} of {sum(r['tracks'][t] for t in r['held_out_tracks'])} frames off): precision "
           f"{h['precision']:.3f} recall {h['recall']:.3f} F1 {h['f1']:.3f} (target >= "
           f"{TARGETS['offroad_f1']}); tune tracks F1 {r['tune']['f1']:.3f}")
     for t, s in r["leave_one_track_out"].items():

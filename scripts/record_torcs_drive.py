@@ -61,10 +61,10 @@ class ScriptedDriver:
 
 
 def record(track: str, driver: str, robot_idx: int, steps: int, restart_every: int,
-           size: tuple[int, int], seed: int) -> dict[str, np.ndarray]:
+           size: tuple[int, int], seed: int, view: str = "torcs-chase") -> dict[str, np.ndarray]:
     from pixeldrive.envs.screen import ScreenEnv
 
-    profile = load_profile("torcs-chase")  # the view the pixel reward is fitted for
+    profile = load_profile(view)  # the view the pixel reward is fitted for
     human = driver == "human"
     if not human:
         profile = robot_in_car(profile, driver, robot_idx)
@@ -96,12 +96,14 @@ def record(track: str, driver: str, robot_idx: int, steps: int, restart_every: i
     return {"frames": np.stack(frames), "hud_speed": np.array(speeds, np.float32),
             "lap": np.array(laps, np.int16), "action": np.stack(actions),
             "episode": np.array(episode, np.int16), "track": np.array(track),
-            "driver": np.array(driver)}
+            "driver": np.array(driver), "game": np.array(view)}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--track", default="g-track-1")
+    ap.add_argument("--game", default="torcs-chase",
+                    help="the TORCS profile, whose camera the frames show (torcs: the bumper)")
     ap.add_argument("--driver", default="human", help="human, or a robot module (inferno)")
     ap.add_argument("--robot-idx", type=int, default=9, help="the robot's car7-trb1 slot")
     ap.add_argument("--steps", type=int, default=1200)
@@ -113,7 +115,7 @@ def main() -> None:
     w, h = (int(v) for v in args.size.split("x"))
     t0 = time.time()
     data = record(args.track, args.driver, args.robot_idx, args.steps, args.restart_every,
-                  (w, h), args.seed)
+                  (w, h), args.seed, args.game)
     np.savez_compressed(args.out, **data)
     s = data["hud_speed"]
     print(f"{len(s)} frames in {time.time() - t0:.0f} s -> {args.out}; HUD speed read on "
