@@ -81,14 +81,17 @@ def locked(path: str | None) -> Iterator[None]:
 
 
 def drive(track: str, policy: str, checkpoint: str | None, seconds: float,
-          lock: str | None, game: str = "torcs") -> dict[str, Any]:
-    """One `play --source screen` episode on `track`; its report plus the best lap."""
+          lock: str | None, game: str = "torcs", episodes: int = 1) -> dict[str, Any]:
+    """`episodes` `play --source screen` episodes on `track` (the race restarted between
+    them), each at most `seconds`: their reports in `per_episode`, and their sums (laps, steps,
+    seconds, overruns), the best lap, the top speed, the mean speed over all steps and the
+    worst loop p99."""
     from pixeldrive.games import load_profile
     from pixeldrive.play_screen import ScreenPlayOptions, play_screen
 
     hz = load_profile(game).control_hz
     options = ScreenPlayOptions(game=game, checkpoint=checkpoint, policy=policy,  # type: ignore[arg-type]
-                                headless=True, track=track, episodes=1,
+                                headless=True, track=track, episodes=episodes,
                                 max_steps=max(1, round(seconds * hz)))
     with locked(lock):
         t0 = time.monotonic()
@@ -96,11 +99,26 @@ def drive(track: str, policy: str, checkpoint: str | None, seconds: float,
         wall = time.monotonic() - t0
     if not reports:
         return {"error": "no episode completed"}
-    out = reports[0].as_dict()
-    times = out.get("lap_times") or []
-    out["best_lap"] = min(times) if times else None
-    out["wall_seconds"] = round(wall, 1)
-    return out
+    eps = [r.as_dict() for r in reports]
+    times = [t for e in eps for t in (e.get("lap_times") or [])]
+    steps = sum(e["steps"] for e in eps)
+
+    def total(key: str) -> Any:  # None where an episode has none (no HUD field, no detector)
+        values = [e.get(key) for e in eps]
+        return None if None in values else sum(values)
+
+    speeds = [(e["mean_speed_kmh"], e["steps"]) for e in eps if e.get("mean_speed_kmh") is not None]
+    tops = [e["max_speed_kmh"] for e in eps if e.get("max_speed_kmh") is not None]
+    p99s = [e["loop_p99_ms"] for e in eps if e.get("loop_p99_ms") is not None]
+    return {"episodes": len(eps), "laps": total("laps"), "lap_times": times,
+            "best_lap": min(times) if times else None, "clean_laps": total("clean_laps"),
+            "off_road_steps": total("off_road_steps"), "steps": steps,
+            "seconds": sum(e["seconds"] for e in eps), "max_speed_kmh": max(tops, default=None),
+            "mean_speed_kmh": round(sum(v * n for v, n in speeds)
+                                    / max(1, sum(n for _, n in speeds)), 1) if speeds else None,
+            "termination": ", ".join(str(e["termination"]) for e in eps),
+            "loop_p99_ms": max(p99s, default=None), "overruns": sum(e["overruns"] for e in eps),
+            "wall_seconds": round(wall, 1), "per_episode": eps}
 
 
 def timing(track: str, policy: str, checkpoint: str | None, steps: int, lock: str | None,
@@ -161,6 +179,9 @@ def main() -> None:
                     help="the agent without a checkpoint (default: checkpoint when given)")
     ap.add_argument("--seconds", type=float, default=150.0,
                     help="real-time seconds each agent episode drives (default 150)")
+    ap.add_argument("--episodes", type=int, default=1,
+                    help="agent episodes per track, the race restarted between them "
+                    "(default 1); the baseline drives one")
     ap.add_argument("--baseline-tracks", default=None,
                     help="tracks for the full-throttle baseline (default: the first 3 the "
                     "agent drives; 'none' for none)")
@@ -208,7 +229,7 @@ def main() -> None:
     results: dict[str, Any] = {
         "benchmark": "torcs", "machine": host(),
         "agent": None if args.robot_only else {"policy": policy, "checkpoint": args.checkpoint, "game": args.game,
-                                               "seconds": args.seconds},
+                                               "seconds": args.seconds, "episodes": args.episodes},
         "robot": {"module": args.robot, "idx": args.robot_idx, "laps": args.robot_laps},
         "car": "car7-trb1", "tracks": {}}
     for track in tracks:
@@ -220,7 +241,8 @@ def main() -> None:
               f"{r['top_speed_kmh']:.0f} km/h, mean {r['mean_speed_kmh']} km/h, damage "
               f"{r['damage']:.0f}")
         if not args.robot_only and track in drive_on:
-            row["agent"] = drive(track, policy, args.checkpoint, args.seconds, args.lock, args.game)
+            row["agent"] = drive(track, policy, args.checkpoint, args.seconds, args.lock, args.game,
+                                 args.episodes)
             print(f"{track}: agent ({policy}) {_summary(row['agent'])}")
         if track in baseline:
             row["full_throttle"] = drive(track, "full-throttle", None, args.seconds, args.lock, args.game)
