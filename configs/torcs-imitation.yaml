@@ -1,10 +1,13 @@
-# TD3 agent cloned from a scripted pixel teacher driving TORCS on the screen (no env steps):
+# TD3 agent cloned from TORCS's own robot and DAgger against its line (no env steps); the
+# frames carry the profile's speed bar. docs/torcs.md has the whole recipe:
 #   pixeldrive record --source screen --game torcs --headless --track g-track-1 \
-#       --controller road-follower --disturb 0.3 --seconds 300 --out data/torcs-teacher
-# DAgger corrections come from `record --source screen --controller agent --label
-# road-follower`, and TORCS's own robot drives from `record --source screen --controller
-# game`, appended to the same dataset; docs/torcs.md has the whole recipe.
-# Set demonstrations.dataset to yours. Training reads only the dataset: the game need not run.
+#       --controller game --seconds 150 --out data/torcs-robot        # each training track
+#   pixeldrive dataset relabel data/torcs-robot --reference data/torcs-robot --out data/torcs-train
+#   pixeldrive train --config torcs-imitation --run-dir runs/torcs-bc   # dataset: data/torcs-train
+#   pixeldrive record --source screen --game torcs --headless --track g-track-1 \
+#       --controller agent --checkpoint runs/torcs-bc --seconds 120 --out data/torcs-student
+#   pixeldrive dataset relabel data/torcs-student --reference data/torcs-robot --out data/torcs-train
+# and train again: one DAgger round. Training reads only the dataset: the game need not run.
 algorithm: td3
 # The frames match Screen-v0's observation (128x128 gray, stack 4). The sim env named here
 # only gives the spaces for cloning (total_steps 0: it takes no step) and is never evaluated
@@ -47,8 +50,13 @@ soft_target_update_rate: 0.005
 td3: {policy_noise: 0.2, noise_clip: 0.5, policy_delay: 2}
 clip_grad_norm: 10.0
 demonstrations:
-  dataset: data/torcs-teacher
+  dataset: data/torcs-train
   pretrain_updates: 4000
   pretrain_td: false            # clone only: the critic is not trained
   seed_replay: false            # no env steps follow, so no replay to seed
   batch_size: 64
+  # the cloning loss weighs steer, throttle and brake alike, whatever their spread in the data
+  control_weights: balanced
+  # recoveries synthesized from every frame, with the line teacher's gains (configs/games/torcs.yaml)
+  view_shift: {horizon_row: 0.5, max_offset: 0.1, max_yaw: 0.05, steer_per_offset: 0.6,
+               steer_per_yaw: 3.8}

@@ -126,7 +126,7 @@ fork:
   learning_rate: 0.0003
 saturation_penalty: 0.0
 demonstrations:
-  dataset: runs/data/mix
+  dataset: runs/data/trainbar
   pretrain_updates: 4000
   seed_replay: false
   margin: 0.8
@@ -134,6 +134,14 @@ demonstrations:
   pretrain_td: false
   batch_size: 64
   bc_weight: 0.0
+  view_shift:
+    horizon_row: 0.5
+    max_offset: 0.1
+    max_yaw: 0.05
+    steer_per_offset: 0.6
+    steer_per_yaw: 3.8
+  control_weights: balanced
+  steer_only_from: []
 seed: 0
 device: cpu
 num_threads: null
