@@ -118,9 +118,10 @@ def relabel_dataset(source: str | os.PathLike, reference: str | os.PathLike,
         for ep, track in zip(src.episodes(), episode_tracks, strict=True):
             if ep.steps == 0:
                 continue
+            speeds = _speeds(ep, ep.steps + 1)  # frame k's; the last has no step to label
             labels, matches = teachers[track].label_episode(ep.frames[:ep.steps],
-                                                            list(_speeds(ep, ep.steps)))
-            _write(writer, ep, labels, matches, str(reference), speed_bar)
+                                                            list(speeds[:ep.steps]))
+            _write(writer, ep, labels, matches, str(reference), speed_bar, speeds)
             costs.extend(mt.cost for mt in matches)
             tracks[track] = tracks.get(track, 0) + ep.steps
             steps += ep.steps
@@ -132,10 +133,18 @@ def relabel_dataset(source: str | os.PathLike, reference: str | os.PathLike,
 
 
 def _write(writer: DatasetWriter, ep: Episode, labels: np.ndarray, matches: list,
-           reference: str, speed_bar: SpeedBarConfig | None) -> None:
+           reference: str, speed_bar: SpeedBarConfig | None, speeds: np.ndarray) -> None:
     meta: dict[str, Any] = {**ep.meta, "label": "line", "line_reference": reference}
-    frame = _frames_as_written(ep, speed_bar)
-    if speed_bar is not None and not ep.meta.get("speed_bar"):
+    # frames recorded without the bar get it drawn, in order (the hold carries a reading on)
+    draw = speed_bar is not None and not ep.meta.get("speed_bar")
+    hold = SpeedHold()
+
+    def frame(k: int) -> np.ndarray:
+        if not draw:
+            return ep.frames[k]
+        return paint_speed_bar(np.array(ep.frames[k]), hold(speeds[k]), speed_bar)
+
+    if draw:
         meta["speed_bar"] = speed_bar.model_dump(mode="json")
     writer.begin_episode(frame(0), ep.info(0), timestamp=float(ep.timestamps[0]),
                          seed=ep.seed, meta=meta)
@@ -151,13 +160,3 @@ def _write(writer: DatasetWriter, ep: Episode, labels: np.ndarray, matches: list
     except BaseException:
         writer.abort_episode()
         raise
-
-
-def _frames_as_written(ep: Episode, speed_bar: SpeedBarConfig | None
-                       ) -> Callable[[int], np.ndarray]:
-    """Frame k of `ep` as it is written, in order: with the speed bar drawn where the episode
-    was recorded without one."""
-    if speed_bar is None or ep.meta.get("speed_bar"):
-        return lambda k: ep.frames[k]
-    hold, speeds = SpeedHold(), _speeds(ep, ep.steps + 1)
-    return lambda k: paint_speed_bar(np.array(ep.frames[k]), hold(speeds[k]), speed_bar)
