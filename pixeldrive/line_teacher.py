@@ -74,6 +74,12 @@ class LineTeacherConfig(BaseModel):
     accel_span_kmh: float = Field(20.0, gt=0.0)  # full throttle this far below the target
     brake_deadband_kmh: float = Field(10.0, ge=0.0)  # no brake until this far above it
     brake_span_kmh: float = Field(30.0, gt=0.0)  # then full brake this much further
+    # where the car has gone somewhere the reference never drove (a run-off area, the grass
+    # beyond the verge), no place matches and a label would be a guess: an episode is cut
+    # where the median match cost over `lost_steps` steps first rises above `lost_cost`
+    # (None: never cut)
+    lost_cost: float | None = Field(None, gt=0.0)
+    lost_steps: int = Field(30, ge=1)
 
 
 @dataclass(frozen=True)
@@ -277,3 +283,30 @@ def _refine(values: np.ndarray, costs: np.ndarray, i: int) -> float:
         return float(values[i])
     step = values[1] - values[0]
     return float(values[i] + 0.5 * step * (a - c) / curve)
+
+
+def matched_steps(costs: Sequence[float], lost_cost: float | None,
+                  lost_steps: int) -> tuple[int, int]:
+    """The steps of an episode to keep, `(start, stop)`: all of them, or those from where the
+    teacher found the car to where it lost it. Found: the first step at or below `lost_cost`
+    in the first window of `lost_steps` steps whose median is at or below it (a car on a grid
+    slot the reference never started from is found once it pulls away); lost: the first step
+    above it in the next window whose median is above it (a few badly matched frames, a shadow
+    or a car passing, do not cut). An episode shorter than `lost_steps` is judged whole;
+    (0, 0) where the car was never found."""
+    c = np.asarray(costs, np.float64)
+    n = len(c)
+    if lost_cost is None or n == 0:
+        return 0, n
+    if n < lost_steps:
+        return (0, 0) if np.median(c) > lost_cost else (0, n)
+    lost = np.median(np.lib.stride_tricks.sliding_window_view(c, lost_steps), axis=1) > lost_cost
+    if lost.all():
+        return 0, 0
+    found = int(np.argmin(lost))
+    start = found + int(np.argmax(c[found:] <= lost_cost))
+    later = np.flatnonzero(lost[start:])
+    if not len(later):
+        return start, n
+    at = start + int(later[0])
+    return start, at + int(np.argmax(c[at:] > lost_cost))

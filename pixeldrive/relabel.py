@@ -21,7 +21,7 @@ import numpy as np
 
 from .data import Dataset, DatasetWriter
 from .data.reader import Episode
-from .line_teacher import LineTeacher, LineTeacherConfig, ReferenceDrive
+from .line_teacher import LineTeacher, LineTeacherConfig, ReferenceDrive, matched_steps
 from .speed_bar import SpeedBarConfig, SpeedHold, paint_speed_bar
 
 
@@ -72,6 +72,10 @@ class RelabelSummary:
     steps: int
     tracks: dict[str, int]
     median_cost: float
+    # steps left out where the teacher had not found the car or had lost it (`lost_cost`),
+    # and the episodes they were left out of
+    lost_steps: int = 0
+    lost_episodes: int = 0
 
 
 def relabel_dataset(source: str | os.PathLike, reference: str | os.PathLike,
@@ -81,7 +85,11 @@ def relabel_dataset(source: str | os.PathLike, reference: str | os.PathLike,
     """Writes every episode of `source`, its controls replaced by the line teacher's labels
     against `reference` on the episode's track, into `out` (created or appended to). With
     `speed_bar` (the game profile's), frames recorded without the bar get it drawn from the
-    HUD speed each step recorded, as the env draws it live."""
+    HUD speed each step recorded, as the env draws it live. Where `config.lost_cost` is set,
+    an episode ends where the teacher lost the car (`matched_steps`): its last step kept is
+    marked truncated, with `termination` "teacher_lost"; the steps before the teacher found
+    the car (a grid slot the reference never started from) are left out, and so is an episode
+    where it never found it."""
     src, ref = Dataset(source), Dataset(reference)
     for name, d in (("the dataset", src), ("the reference", ref)):
         if d.manifest.get("source") != "screen":
@@ -109,7 +117,7 @@ def relabel_dataset(source: str | os.PathLike, reference: str | os.PathLike,
     frames = m["frames"]
     tracks: dict[str, int] = {}
     costs: list[float] = []
-    steps = episodes = 0
+    steps = episodes = lost_steps = lost_episodes = 0
     with DatasetWriter(out, source="screen", frame_shape=(frames["height"], frames["width"]),
                        stack=frames["stack"], force=force, preprocessing=m.get("preprocessing"),
                        game_profile=m.get("game_profile"), env_spec=m.get("env_spec"),
@@ -121,19 +129,34 @@ def relabel_dataset(source: str | os.PathLike, reference: str | os.PathLike,
             speeds = _speeds(ep, ep.steps + 1)  # frame k's; the last has no step to label
             labels, matches = teachers[track].label_episode(ep.frames[:ep.steps],
                                                             list(speeds[:ep.steps]))
-            _write(writer, ep, labels, matches, str(reference), speed_bar, speeds)
-            costs.extend(mt.cost for mt in matches)
-            tracks[track] = tracks.get(track, 0) + ep.steps
-            steps += ep.steps
-            episodes += 1
+            start, stop = matched_steps([mt.cost for mt in matches], config.lost_cost,
+                                        config.lost_steps)
+            keep = stop - start
+            if keep < ep.steps:
+                lost_steps += ep.steps - keep
+                lost_episodes += 1
+            if keep > 0:
+                _write(writer, ep, labels, matches, str(reference), speed_bar, speeds,
+                       start, stop)
+                costs.extend(mt.cost for mt in matches[start:stop])
+                tracks[track] = tracks.get(track, 0) + keep
+                steps += keep
+                episodes += 1
             if progress:
-                progress(f"episode {ep.index} ({track}): {ep.steps} steps relabelled, median "
-                         f"match cost {np.median([mt.cost for mt in matches]):.4f}")
-    return RelabelSummary(episodes, steps, tracks, float(np.median(costs)) if costs else 0.0)
+                cut = (f" ({ep.steps - keep} left out where the teacher had not found the car "
+                       f"or had lost it)" if keep < ep.steps else "")
+                median = np.median([mt.cost for mt in (matches[start:stop] or matches)])
+                progress(f"episode {ep.index} ({track}): {keep} steps relabelled{cut}, median "
+                         f"match cost {median:.4f}")
+    return RelabelSummary(episodes, steps, tracks, float(np.median(costs)) if costs else 0.0,
+                          lost_steps, lost_episodes)
 
 
 def _write(writer: DatasetWriter, ep: Episode, labels: np.ndarray, matches: list,
-           reference: str, speed_bar: SpeedBarConfig | None, speeds: np.ndarray) -> None:
+           reference: str, speed_bar: SpeedBarConfig | None, speeds: np.ndarray,
+           start: int, stop: int) -> None:
+    """Steps start..stop-1 of `ep` as an episode, with the labels and matches of those
+    steps; an episode cut short ends truncated, its last `termination` "teacher_lost"."""
     meta: dict[str, Any] = {**ep.meta, "label": "line", "line_reference": reference}
     # frames recorded without the bar get it drawn, in order (the hold carries a reading on)
     draw = speed_bar is not None and not ep.meta.get("speed_bar")
@@ -146,15 +169,22 @@ def _write(writer: DatasetWriter, ep: Episode, labels: np.ndarray, matches: list
 
     if draw:
         meta["speed_bar"] = speed_bar.model_dump(mode="json")
-    writer.begin_episode(frame(0), ep.info(0), timestamp=float(ep.timestamps[0]),
+    if start > 0:
+        meta["first_step"] = start  # the recording's steps before it were left out
+    writer.begin_episode(frame(start), ep.info(start), timestamp=float(ep.timestamps[start]),
                          seed=ep.seed, meta=meta)
+    cut = stop < ep.steps
     try:
-        for t in range(ep.steps):
+        for t in range(start, stop):
             mt = matches[t]
             info = {**ep.info(t + 1), "line_index": mt.index, "line_offset": mt.offset,
                     "line_yaw": mt.yaw, "line_cost": mt.cost}
-            writer.add_step(labels[t], float(ep.rewards[t]), bool(ep.terminations[t]),
-                            bool(ep.truncations[t]), frame(t + 1), info,
+            last_of_cut = cut and t == stop - 1
+            if last_of_cut:
+                info["termination"] = "teacher_lost"
+            writer.add_step(labels[t], float(ep.rewards[t]),
+                            bool(ep.terminations[t]) and not cut,
+                            bool(ep.truncations[t]) or last_of_cut, frame(t + 1), info,
                             timestamp=float(ep.timestamps[t + 1]))
         writer.end_episode()
     except BaseException:

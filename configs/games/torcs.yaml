@@ -185,6 +185,11 @@ line_teacher:
   steer_per_offset: 0.6
   offset_speed_kmh: 72
   speed_scale: 0.6
+  # off the robot's road (a run-off area, the grass) no place matches: frames matched on the
+  # road cost 0.001-0.007, the grid slot and the run-off 0.01-0.05, so an episode is cut
+  # where the median over 3 s first rises above 0.01, and starts where it first drops below
+  lost_cost: 0.01
+  lost_steps: 30
 
 start_hint: start TORCS on this display (`torcs &`) and begin a race (Race > Quick Race > New
   Race), or run with --headless to have it started; see docs/screen.md

@@ -76,4 +76,7 @@ def run_relabel(args: argparse.Namespace) -> int:
     tracks = ", ".join(f"{t} {n}" for t, n in s.tracks.items())
     console.print(f"relabelled {s.episodes} episodes ({s.steps} steps: {tracks}) into "
                   f"{args.out}; median match cost {s.median_cost:.4f}")
+    if s.lost_episodes:
+        console.print(f"{s.lost_episodes} episodes cut where the teacher lost the car: "
+                      f"{s.lost_steps} steps left out (line_teacher.lost_cost)")
     return 0

@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from pixeldrive.data import Dataset, DatasetWriter
-from pixeldrive.line_teacher import LineTeacher, LineTeacherConfig, Match, ReferenceDrive
+from pixeldrive.line_teacher import (
+    LineTeacher,
+    LineTeacherConfig,
+    Match,
+    ReferenceDrive,
+    matched_steps,
+)
 from pixeldrive.relabel import RelabelError, relabel_dataset
 
 H = W = 128
@@ -217,3 +223,54 @@ def test_tracking_moves_the_window_on_by_the_cars_speed() -> None:
     assert [m.index for m in teacher.track(frames, [150.0] * len(order))] == order
     # at the reference's own speed, one frame a step: the window falls behind
     assert [m.index for m in teacher.track(frames, [50.0] * len(order))] != order
+
+
+def test_an_episode_is_kept_from_where_the_teacher_found_the_car_to_where_it_lost_it() -> None:
+    low, high = 0.001, 0.02
+    # unmatched on the grid (0-3), a blip of two badly matched frames (10-11), lost from 22 on
+    costs = [high] * 4 + [low] * 6 + [high] * 2 + [low] * 10 + [high] * 6
+    # windows of 5: the first whose median is low starts at 2 ([h, h, l, l, l]), its first low
+    # step is 4; the next whose median is high starts at 20 ([l, l, h, h, h]), its first high
+    # step is 22
+    assert matched_steps(costs, 0.01, 5) == (4, 22)
+    assert matched_steps(costs, 0.05, 5) == (0, len(costs))  # never above: all kept
+    assert matched_steps(costs, None, 5) == (0, len(costs))  # no threshold: never cut
+    assert matched_steps(costs, 0.01, 1) == (4, 10)  # a window of one cuts at the blip
+    assert matched_steps([high] * 10, 0.01, 5) == (0, 0)  # never found: nothing kept
+    assert matched_steps([high] * 3, 0.01, 5) == (0, 0)  # short and lost
+    assert matched_steps([low] * 3, 0.01, 5) == (0, 3)
+
+
+def test_relabel_keeps_the_steps_where_the_teacher_knew_the_place(tmp_path) -> None:
+    scenes = _scenes(30)
+    acts = np.tile(np.array([0.1, 0.9, 0.0], np.float32), (29, 1))
+    _write(tmp_path / "ref", scenes, acts, [120.0] * 30, "g-track-1")
+    # 2 frames of a grid slot the robot never saw, places 5..15 on the line, then 6 frames of
+    # somewhere it never drove
+    elsewhere = _scenes(10, seed=99)
+    student = np.concatenate([elsewhere[8:], np.stack([_moved(scenes[k], 0.05, 0.0)
+                                                       for k in range(5, 16)]), elsewhere[:6]])
+    _write(tmp_path / "student", student, np.zeros((18, 3), np.float32), [72.0] * 19,
+           "g-track-1")
+    # another drive, never found, is left out
+    with DatasetWriter(tmp_path / "student", source="screen", game_profile="torcs") as w:
+        w.begin_episode(elsewhere[0], {"hud": {"speed": 50.0}}, meta={"track": "g-track-1"})
+        for t in range(1, 8):
+            w.add_step(np.zeros(3, np.float32), 0.0, False, t == 7, elsewhere[t],
+                       {"hud": {"speed": 50.0}})
+        w.end_episode()
+    plain = relabel_dataset(tmp_path / "student", tmp_path / "ref", tmp_path / "all",
+                            LineTeacherConfig())
+    costs = [Dataset(tmp_path / "all")[0].info(t + 1)["line_cost"] for t in range(18)]
+    on, off = max(costs[2:13]), min(costs[:2] + costs[13:])
+    assert (plain.episodes, plain.steps, plain.lost_steps) == (2, 25, 0) and off > 4 * on
+    s = relabel_dataset(tmp_path / "student", tmp_path / "ref", tmp_path / "cut",
+                        LineTeacherConfig(lost_cost=(on * off) ** 0.5, lost_steps=3))
+    # steps 2-12 act on the frames of the line: kept, the rest left out
+    assert (s.episodes, s.steps, s.lost_steps, s.lost_episodes) == (1, 11, 14, 2)
+    ep = Dataset(tmp_path / "cut")[0]
+    assert ep.steps == 11 and np.array_equal(ep.frames, student[2:14])
+    assert [ep.info(t + 1)["line_index"] for t in range(11)] == list(range(5, 16))
+    assert ep.meta["first_step"] == 2
+    assert ep.truncations[-1] and not ep.terminations.any()
+    assert ep.info(11)["termination"] == "teacher_lost"
