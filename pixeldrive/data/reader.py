@@ -88,7 +88,8 @@ class Episode:
     def info(self, k: int) -> dict[str, Any]:
         """The info dict after k steps, as the source returned it."""
         if self._other is None:
-            self._other = decode_changes(self.info_changes, len(self.frames))
+            # the timestamps, not the frames: an episode loaded with frames=False has none
+            self._other = decode_changes(self.info_changes, len(self.timestamps))
         out: dict[str, Any] = {key: col[k].item() for key, col in self.info_columns.items()}
         for key, values in self._other.items():
             out[key] = copy.deepcopy(values[k])

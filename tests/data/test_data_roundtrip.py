@@ -121,3 +121,12 @@ def test_writer_rejects_bad_actions_and_frames(tmp_path):
     ep = Dataset(tmp_path / "w").episode(0)
     assert s.steps == 1 and s.total_reward == 1.5
     assert ep.truncations.tolist() == [True]  # stopped without a flag: marked truncated
+
+
+def test_an_episode_read_without_frames_has_the_same_info(sim_dataset):
+    path, captured = sim_dataset
+    ds = Dataset(path)
+    full, bare = ds.episode(0), ds.episode(0, frames=False)
+    assert len(bare.frames) == 0 and full.info_changes  # the sim stores non-numeric fields too
+    for k in (0, full.steps // 2, full.steps):
+        assert bare.info(k) == full.info(k)
