@@ -107,6 +107,10 @@ class RewardConfig(_Strict):
     # under this many km/h (a car pinned against a wall still shows a moving picture: smoke,
     # mirror, dashboard); None: the picture alone decides
     stuck_speed: float | None = Field(None, ge=0.0)
+    # and after `crawl_steps` steps read under `crawl_speed` km/h: a car lost on the grass or
+    # in a run-off area crawls on without ever stopping; None: no such rule
+    crawl_speed: float | None = Field(None, gt=0.0)
+    crawl_steps: int = Field(150, ge=1)
     offroad_grace: int = Field(0, ge=0)  # estimator: steps off the road before it ends
     offroad_penalty: float = Field(20.0, ge=0.0)  # estimator: reward of that last step, negated
     options: dict[str, Any] = Field(default_factory=dict)  # RewardEstimator keyword arguments

@@ -38,6 +38,10 @@ reward:
   stuck_steps: 50
   stuck_threshold: 1.0
   stuck_speed: 3   # km/h on the HUD: a car against a wall, wheels spinning, still shows a moving picture
+  # a car lost on the grass or in a run-off area crawls on for minutes; on the road, past the
+  # start, the clones' drives never stayed under 50 km/h for even 1 s
+  crawl_speed: 50
+  crawl_steps: 100
 
 launch:
   requires: [/usr/lib/x86_64-linux-gnu/torcs/torcs-bin, /usr/share/games/torcs]

@@ -97,7 +97,7 @@ class ScreenEnv(gym.Env):
         self._frame: Any = None
         self._t_end: float | None = None
         self._stamps: deque[float] = deque(maxlen=_RATE_WINDOW)
-        self._steps = self._overruns = self._slow_steps = 0
+        self._steps = self._overruns = self._slow_steps = self._crawl_steps = 0
         self._return = self._capture_ms = 0.0
         self._window_lost = False
         self._hud: HudReader | None = None
@@ -178,7 +178,7 @@ class ScreenEnv(gym.Env):
             time.sleep(self.profile.reset.settle + self.profile.reset.countdown)
         if hasattr(self._reward, "reset"):
             self._reward.reset()
-        self._steps = self._overruns = self._slow_steps = 0
+        self._steps = self._overruns = self._slow_steps = self._crawl_steps = 0
         self._stamps.clear()
         self._return = 0.0
         frame = self._grab()
@@ -226,8 +226,9 @@ class ScreenEnv(gym.Env):
         if not isinstance(signal, RewardSignal):
             signal = RewardSignal(float(signal))
         terminated, reason = bool(signal.terminated), signal.reason
-        if not terminated and self._hud_stuck(frame):
-            terminated, reason = True, "stuck"
+        slow = None if terminated else self._hud_slow(frame)
+        if slow is not None:
+            terminated, reason = True, slow
         truncated = not terminated and self.max_steps is not None and self._steps >= self.max_steps
         if truncated:
             reason = "time_limit"
@@ -331,16 +332,23 @@ class ScreenEnv(gym.Env):
             "hud": self._read_hud(frame),
         }
 
-    def _hud_stuck(self, frame: Any) -> bool:
-        """Whether the HUD's speed has read at most the profile's `stuck_speed` for
-        `stuck_steps` steps in a row (unread frames neither count nor break the run)."""
-        limit = self.profile.reward.stuck_speed
-        if limit is None or self._hud is None:
-            return False
+    def _hud_slow(self, frame: Any) -> str | None:
+        """Why the HUD's speed ends the episode, if it does: "stuck" where it has read at most
+        the profile's `stuck_speed` for `stuck_steps` steps in a row, "crawling" where it has
+        read under `crawl_speed` for `crawl_steps` (unread frames neither count nor break a
+        run); else None."""
+        r = self.profile.reward
+        if (r.stuck_speed is None and r.crawl_speed is None) or self._hud is None:
+            return None
         speed = self._read_hud(frame).get("speed")
         if speed is not None:
-            self._slow_steps = self._slow_steps + 1 if speed <= limit else 0
-        return self._slow_steps >= self.profile.reward.stuck_steps
+            stuck = r.stuck_speed is not None and speed <= r.stuck_speed
+            crawl = r.crawl_speed is not None and speed < r.crawl_speed
+            self._slow_steps = self._slow_steps + 1 if stuck else 0
+            self._crawl_steps = self._crawl_steps + 1 if crawl else 0
+        if self._slow_steps >= r.stuck_steps:
+            return "stuck"
+        return "crawling" if self._crawl_steps >= r.crawl_steps else None
 
     def _read_hud(self, frame: Any) -> dict[str, int | None]:
         if frame is not self._hud_frame:  # once per frame: the stuck rule and info share it

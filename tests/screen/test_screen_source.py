@@ -154,3 +154,23 @@ def test_a_mask_that_is_not_a_rectangle_is_refused_naming_it() -> None:
     data = load_profile("pixeldrive").model_dump(mode="json")
     with pytest.raises(ConfigError, match=r"mask\.1.*x,y,w,h"):
         validate_profile({**data, "mask": ["0,0,4,4", "0,0,4"]}, "p.yaml")
+
+
+def test_a_hud_speed_under_crawl_speed_for_long_ends_the_episode(profile, monkeypatch) -> None:
+    from pixeldrive.games import RewardConfig
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    # no stuck rule (threshold 0, no stuck_speed); 3 readings under 3 km/h in a row end it
+    crawl = profile.model_copy(update={"reward": RewardConfig(
+        stuck_threshold=0.0, crawl_speed=3, crawl_steps=3)})
+    env = ScreenEnv(crawl, source=GrayFrames(count=20), actuator="null", control_hz=50)
+    env._hud = SpeedFromGray()
+    try:
+        env.reset()  # frame 0: 9 km/h
+        # frames 1..7 read 2, 0, 3 (not under 3: breaks the run), 1, unread (neither), 0, 0
+        steps = [env.step(ACCEL) for _ in range(7)]
+        assert [s[2] for s in steps] == [False] * 6 + [True]
+        assert steps[-1][4]["termination"] == "crawling"
+        assert env.actuator.last_applied.is_neutral
+    finally:
+        env.close()
