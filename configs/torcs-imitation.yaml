@@ -51,7 +51,7 @@ td3: {policy_noise: 0.2, noise_clip: 0.5, policy_delay: 2}
 clip_grad_norm: 10.0
 demonstrations:
   dataset: data/torcs-train
-  pretrain_updates: 4000
+  pretrain_updates: 6000
   pretrain_td: false            # clone only: the critic is not trained
   seed_replay: false            # no env steps follow, so no replay to seed
   batch_size: 64

@@ -126,8 +126,8 @@ fork:
   learning_rate: 0.0003
 saturation_penalty: 0.0
 demonstrations:
-  dataset: runs/data/trainbar
-  pretrain_updates: 4000
+  dataset: runs/data/traincut
+  pretrain_updates: 6000
   seed_replay: false
   margin: 0.8
   max_episodes: null
