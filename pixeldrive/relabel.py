@@ -182,8 +182,8 @@ def _write(writer: DatasetWriter, ep: Episode, labels: np.ndarray, matches: list
             last_of_cut = cut and t == stop - 1
             if last_of_cut:
                 info["termination"] = "teacher_lost"
-            writer.add_step(labels[t], float(ep.rewards[t]),
-                            bool(ep.terminations[t]) and not cut,
+            # a termination can only be the recording's last step, which a cut never reaches
+            writer.add_step(labels[t], float(ep.rewards[t]), bool(ep.terminations[t]),
                             bool(ep.truncations[t]) or last_of_cut, frame(t + 1), info,
                             timestamp=float(ep.timestamps[t + 1]))
         writer.end_episode()
